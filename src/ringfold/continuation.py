@@ -1,0 +1,432 @@
+"""Pseudo-arclength continuation of ``R(x, lam) = 0`` (physics-free).
+
+Contract: given a problem that evaluates the residual ``R`` (``n`` values), its Jacobians
+``dR/dx`` (``n x n``, dense) and ``dR/dlam`` (``n``) and optionally a few scalar
+*observables* with their gradients, follow the solution curve from a converged start
+point until ``lam`` reaches ``lam_end``, with adaptive steps. Along the way record, per
+accepted point: ``lam``, ``x``, the unit tangent, arclength, the observables and their
+derivatives along the curve, the sign of ``det(dR/dx)`` and Newton statistics; and the
+special points: turning points in ``lam`` (folds) and other sign changes of
+``det(dR/dx)`` (branch points). A failing step never loses the converged part: the
+result carries a :class:`Status` and a human-readable reason.
+
+Method (Keller's pseudo-arclength continuation, e.g. Allgower & Georg, *Introduction
+to Numerical Continuation Methods*, ch. 2): predictor ``(x, lam) + ds t`` along the
+unit tangent ``t`` (null vector of ``[R_x R_lam]``, oriented by the previous one), Newton
+corrector on the bordered system
+
+    [ R_x   R_lam ] [dx  ]     [ R                                        ]
+    [ t_x^T t_lam ] [dlam] = - [ t . ((x, lam) - (x, lam)_predicted)      ]
+
+and step control from the Newton iteration count and the turning of the tangent.
+Under parameter (``lam``) control the stability index changes exactly where
+``det(R_x)`` changes sign, which is what :attr:`Branch.stability_parity` tracks.
+
+The module knows nothing about rods; it is tested on toy problems with known folds.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import numpy as np
+import scipy.linalg
+
+__all__ = [
+    "Branch",
+    "ContinuationProblem",
+    "ContinuationSettings",
+    "Evaluation",
+    "SpecialPoint",
+    "SpecialPointKind",
+    "Status",
+    "continue_branch",
+    "newton",
+]
+
+
+class Evaluation(NamedTuple):
+    """What a problem returns at ``(x, lam)``."""
+
+    residual: np.ndarray          # (n,)
+    jac_x: np.ndarray             # (n, n)
+    jac_lam: np.ndarray           # (n,)
+    observables: np.ndarray | None = None       # (k,)
+    observables_x: np.ndarray | None = None     # (k, n) gradients
+    observables_lam: np.ndarray | None = None   # (k,) partial derivatives in lam
+
+
+class ContinuationProblem(Protocol):
+    """The protocol the continuation engine sees."""
+
+    def evaluate(self, x: np.ndarray, lam: float) -> Evaluation: ...
+
+
+class Status(enum.Enum):
+    """Outcome of a continuation run."""
+
+    COMPLETED = "completed"
+    STEP_TOO_SMALL = "step_too_small"
+    MAX_STEPS = "max_steps"
+    START_FAILED = "start_failed"
+    TURNED_BACK = "turned_back"
+
+    @property
+    def ok(self) -> bool:
+        return self is Status.COMPLETED
+
+
+class SpecialPointKind(enum.Enum):
+    TURNING_POINT = "turning_point"  # fold in lam: d lam / ds changes sign
+    BRANCH_POINT = "branch_point"    # det(R_x) changes sign without a fold
+
+
+@dataclass(frozen=True)
+class SpecialPoint:
+    """A special point located between accepted points ``index`` and ``index + 1``.
+
+    ``lam`` and ``s`` are estimates (cubic Hermite interpolation for turning points,
+    linear interpolation in ``s`` of the bracket otherwise).
+    """
+
+    kind: SpecialPointKind
+    index: int
+    s: float
+    lam: float
+
+
+@dataclass(frozen=True)
+class ContinuationSettings:
+    """Step control of :func:`continue_branch` (all lengths in the ``(x, lam)`` metric).
+
+    Parameters
+    ----------
+    initial_step, min_step, max_step
+        Arclength step bounds.
+    max_lam_step
+        Largest change of ``lam`` per step (resolution of the recorded curves).
+    max_tangent_angle
+        Largest angle (rad) between successive tangents; bigger turns shrink the step.
+    tolerance
+        Newton stops when ``max |R| <= tolerance``.
+    max_iterations
+        Newton iterations per corrector before the step is retried smaller.
+    target_iterations
+        Steps grow when the corrector needs fewer iterations, shrink when more.
+    max_steps
+        Hard limit on accepted steps.
+    """
+
+    initial_step: float = 0.05
+    min_step: float = 1e-7
+    max_step: float = 0.5
+    max_lam_step: float = 0.05
+    max_tangent_angle: float = 0.15
+    tolerance: float = 1e-10
+    max_iterations: int = 8
+    target_iterations: int = 3
+    max_steps: int = 5000
+
+    def __post_init__(self) -> None:
+        for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"ContinuationSettings.{name} must be positive, got {value!r}")
+        if self.min_step > self.max_step:
+            raise ValueError(f"min_step {self.min_step} exceeds max_step {self.max_step}")
+        for name in ("max_iterations", "target_iterations", "max_steps"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"ContinuationSettings.{name} must be >= 1, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A followed solution curve, stored as columns over the accepted points.
+
+    Attributes
+    ----------
+    lam, s : (p,) ndarray
+        Parameter and arclength.
+    x : (p, n) ndarray
+        Solutions.
+    tangent_x, tangent_lam : (p, n), (p,) ndarray
+        Unit tangent (oriented along the direction of travel).
+    observables, observables_ds : (p, k) ndarray
+        Observables and their derivatives with respect to ``s`` (``k = 0`` if none).
+    det_sign : (p,) ndarray of int
+        Sign of ``det(R_x)``.
+    stability_parity : (p,) ndarray of int
+        Number of sign changes of ``det(R_x)`` since the start, modulo 2 (0 where the
+        stability index equals that of the start point).
+    iterations, residual_norm : (p,) ndarray
+        Newton iterations of the corrector and final ``max |R|``.
+    special_points : list of SpecialPoint
+    status : Status
+    message : str
+        Why the run ended.
+    """
+
+    lam: np.ndarray
+    s: np.ndarray
+    x: np.ndarray
+    tangent_x: np.ndarray
+    tangent_lam: np.ndarray
+    observables: np.ndarray
+    observables_ds: np.ndarray
+    det_sign: np.ndarray
+    stability_parity: np.ndarray
+    iterations: np.ndarray
+    residual_norm: np.ndarray
+    special_points: list[SpecialPoint] = field(default_factory=list)
+    status: Status = Status.COMPLETED
+    message: str = ""
+    evaluations: int = 0
+
+    def __len__(self) -> int:
+        return len(self.lam)
+
+    def dlam_ds(self) -> np.ndarray:
+        return self.tangent_lam
+
+
+class _NewtonOutcome(NamedTuple):
+    x: np.ndarray
+    lam: float
+    evaluation: Evaluation | None
+    iterations: int
+    residual_norm: float
+    converged: bool
+    reason: str
+
+
+def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,
+           max_iterations: int = 20) -> _NewtonOutcome:
+    """Newton's method on ``R(x, lam) = 0`` at fixed ``lam``."""
+    return _correct(problem, x, lam, None, tolerance, max_iterations)
+
+
+def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -> _NewtonOutcome:
+    """Newton corrector; ``border = (t_x, t_lam, x_p, lam_p)`` adds the arclength equation."""
+    x = np.array(x, dtype=float)
+    previous = math.inf
+    for it in range(max_iterations + 1):
+        ev = problem.evaluate(x, lam)
+        if counter is not None:
+            counter[0] += 1
+        r = ev.residual
+        rn = float(np.max(np.abs(r))) if r.size else 0.0
+        if border is not None:
+            tx, tl, xp, lp = border
+            g = float(tx @ (x - xp) + tl * (lam - lp))
+            rn_all = max(rn, abs(g))
+        else:
+            rn_all = rn
+        if not math.isfinite(rn_all):
+            return _NewtonOutcome(x, lam, None, it, rn_all, False, "residual is not finite")
+        if rn_all <= tolerance:
+            return _NewtonOutcome(x, lam, ev, it, rn_all, True, "")
+        if it == max_iterations:
+            return _NewtonOutcome(x, lam, ev, it, rn_all, False,
+                                  f"no convergence in {max_iterations} Newton iterations (max |R| = {rn_all:.2e})")
+        if it >= 2 and rn_all > 2.0 * previous:
+            return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"Newton diverging (max |R| = {rn_all:.2e})")
+        previous = rn_all
+        try:
+            if border is None:
+                dx = scipy.linalg.solve(ev.jac_x, -r, check_finite=False)
+                x = x + dx
+            else:
+                n = x.size
+                A = np.empty((n + 1, n + 1))
+                A[:n, :n] = ev.jac_x
+                A[:n, n] = ev.jac_lam
+                A[n, :n] = tx
+                A[n, n] = tl
+                rhs = np.empty(n + 1)
+                rhs[:n] = -r
+                rhs[n] = -g
+                d = scipy.linalg.solve(A, rhs, check_finite=False)
+                x = x + d[:n]
+                lam = lam + float(d[n])
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"singular Newton system ({exc})")
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None) -> tuple[np.ndarray, float]:
+    """Unit null vector of ``[R_x R_lam]``, oriented like ``previous`` (or with ``dlam > 0``)."""
+    n = ev.jac_x.shape[0]
+    A = np.empty((n + 1, n + 1))
+    A[:n, :n] = ev.jac_x
+    A[:n, n] = ev.jac_lam
+    if previous is None:
+        A[n, :] = 0.0
+        A[n, n] = 1.0
+    else:
+        A[n, :n] = previous[0]
+        A[n, n] = previous[1]
+    rhs = np.zeros(n + 1)
+    rhs[n] = 1.0
+    t = scipy.linalg.solve(A, rhs, check_finite=False)
+    t /= np.linalg.norm(t)
+    return t[:n], float(t[n])
+
+
+def _det_sign(jac_x: np.ndarray) -> int:
+    sign, _ = np.linalg.slogdet(jac_x)
+    return int(np.sign(sign))
+
+
+def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,
+                    settings: ContinuationSettings = ContinuationSettings(),
+                    progress: Callable[[float], None] | None = None) -> Branch:
+    """Follow the solution curve through ``(x0, lam0)`` until ``lam = lam_end``.
+
+    Parameters
+    ----------
+    problem
+        Implements :class:`ContinuationProblem`.
+    x0, lam0
+        Start guess (corrected by Newton at fixed ``lam0`` first).
+    lam_end
+        End parameter; the run moves towards it and the last point sits exactly on it.
+    settings
+        Step control.
+    progress
+        Called with the fraction ``(lam - lam0) / (lam_end - lam0)`` of the furthest point.
+
+    Returns
+    -------
+    Branch
+        Everything that converged, with a status and reason.
+    """
+    direction = 1.0 if lam_end >= lam0 else -1.0
+    counter = [0]
+    cols: dict[str, list] = {k: [] for k in ("lam", "s", "x", "tx", "tl", "obs", "obs_ds", "det", "it", "res")}
+    special: list[SpecialPoint] = []
+
+    def finish(status: Status, message: str) -> Branch:
+        p = len(cols["lam"])
+        n = len(x0)
+        k = len(cols["obs"][0]) if p and cols["obs"][0] is not None else 0
+        det = np.array(cols["det"], dtype=int)
+        parity = np.concatenate([[0], np.cumsum(det[1:] != det[:-1])]) % 2 if p else np.zeros(0, int)
+        return Branch(
+            lam=np.array(cols["lam"]), s=np.array(cols["s"]),
+            x=np.array(cols["x"]).reshape(p, n),
+            tangent_x=np.array(cols["tx"]).reshape(p, n), tangent_lam=np.array(cols["tl"]),
+            observables=np.array(cols["obs"]).reshape(p, k) if k else np.zeros((p, 0)),
+            observables_ds=np.array(cols["obs_ds"]).reshape(p, k) if k else np.zeros((p, 0)),
+            det_sign=det, stability_parity=parity.astype(int),
+            iterations=np.array(cols["it"], dtype=int), residual_norm=np.array(cols["res"]),
+            special_points=special, status=status, message=message, evaluations=counter[0],
+        )
+
+    def record(out: _NewtonOutcome, s: float, tangent: tuple[np.ndarray, float]):
+        ev = out.evaluation
+        tx, tl = tangent
+        cols["lam"].append(out.lam)
+        cols["s"].append(s)
+        cols["x"].append(out.x.copy())
+        cols["tx"].append(tx)
+        cols["tl"].append(tl)
+        if ev.observables is not None:
+            ds = ev.observables_x @ tx
+            if ev.observables_lam is not None:
+                ds = ds + ev.observables_lam * tl
+            cols["obs"].append(np.asarray(ev.observables, float).copy())
+            cols["obs_ds"].append(ds)
+        else:
+            cols["obs"].append(None)
+            cols["obs_ds"].append(None)
+        cols["det"].append(_det_sign(ev.jac_x))
+        cols["it"].append(out.iterations)
+        cols["res"].append(out.residual_norm)
+        if progress is not None and lam_end != lam0:
+            progress(min(1.0, max(0.0, (out.lam - lam0) / (lam_end - lam0))))
+
+    start = _correct(problem, x0, lam0, None, settings.tolerance, 2 * settings.max_iterations, counter)
+    if not start.converged:
+        return finish(Status.START_FAILED, f"start point at lam = {lam0} did not converge: {start.reason}")
+    tangent = _tangent(start.evaluation, None)
+    if direction < 0:
+        tangent = (-tangent[0], -tangent[1])
+    record(start, 0.0, tangent)
+    x, lam, s = start.x, start.lam, 0.0
+    ds = settings.initial_step
+
+    for _ in range(settings.max_steps):
+        tx, tl = tangent
+        # keep |dlam| per step bounded so curves are resolved
+        if abs(tl) > 0:
+            ds = min(ds, settings.max_lam_step / abs(tl))
+        ds = min(ds, settings.max_step)
+        while True:
+            xp, lp = x + ds * tx, lam + ds * tl
+            out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations, counter)
+            reason = out.reason
+            if out.converged:
+                new_tangent = _tangent(out.evaluation, tangent)
+                angle = math.acos(min(1.0, max(-1.0, float(new_tangent[0] @ tx + new_tangent[1] * tl))))
+                if angle <= 2.0 * settings.max_tangent_angle:
+                    break
+                reason = f"tangent turned by {angle:.3f} rad"
+            ds *= 0.5
+            if ds < settings.min_step:
+                return finish(Status.STEP_TOO_SMALL,
+                              f"step size fell below {settings.min_step:g} near lam = {lam:.6g} "
+                              f"(s = {s:.6g}); last failure: {reason}")
+        # reached the end parameter? land exactly on it at fixed lam
+        if (out.lam - lam_end) * direction >= 0.0:
+            f = (lam_end - lam) / (out.lam - lam)
+            guess = x + f * (out.x - x)
+            end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter)
+            if not end.converged:
+                return finish(Status.STEP_TOO_SMALL, f"final solve at lam = {lam_end} failed: {end.reason}")
+            end_tangent = _tangent(end.evaluation, tangent)
+            s_end = s + f * ds
+            _detect(cols, special, end_tangent, end.evaluation, s_end, end.lam)
+            record(end, s_end, end_tangent)
+            return finish(Status.COMPLETED, f"reached lam = {lam_end}")
+        if (out.lam - lam0) * direction < 0.0:
+            _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
+            record(out, s + ds, new_tangent)
+            return finish(Status.TURNED_BACK, f"the branch turned back past the start parameter lam = {lam0}")
+        _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
+        s += ds
+        record(out, s, new_tangent)
+        x, lam, tangent = out.x, out.lam, new_tangent
+        # step control: Newton effort and tangent turning
+        factor = (settings.target_iterations / max(out.iterations, 1)) ** 0.5
+        if angle > settings.max_tangent_angle:
+            factor = min(factor, settings.max_tangent_angle / angle)
+        ds *= min(2.0, max(0.5, factor))
+    return finish(Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at lam = {lam:.6g}")
+
+
+def _detect(cols, special, tangent, ev, s_new, lam_new):
+    """Record turning and branch points between the last recorded point and the new one."""
+    if not cols["lam"]:
+        return
+    i = len(cols["lam"]) - 1
+    tl_old, tl_new = cols["tl"][i], tangent[1]
+    det_old, det_new = cols["det"][i], _det_sign(ev.jac_x)
+    s_old, lam_old = cols["s"][i], cols["lam"][i]
+    h = s_new - s_old
+    if tl_old * tl_new < 0.0:
+        # cubic Hermite lam(s): derivative is quadratic in the local coordinate u in [0, 1]
+        a, b = lam_old, lam_new
+        ma, mb = tl_old * h, tl_new * h
+        c2 = 3 * (b - a) - 2 * ma - mb
+        c3 = 2 * (a - b) + ma + mb
+        roots = np.roots([3 * c3, 2 * c2, ma])
+        roots = [r.real for r in roots if abs(r.imag) < 1e-12 and 0.0 <= r.real <= 1.0]
+        u = roots[0] if roots else ma / (ma - mb)
+        lam_tp = a + ma * u + c2 * u * u + c3 * u**3
+        special.append(SpecialPoint(SpecialPointKind.TURNING_POINT, i, s_old + u * h, float(lam_tp)))
+    elif det_old != det_new:
+        special.append(SpecialPoint(SpecialPointKind.BRANCH_POINT, i, s_old + 0.5 * h, 0.5 * (lam_old + lam_new)))

@@ -1,0 +1,257 @@
+"""Compiled kernels of the normalized Kirchhoff rod equations (SPEC section 3).
+
+State of one segment, normalized with ``R0`` and ``GJ`` (``s`` is ``s / R0``)::
+
+    y = [N1, N2, N3, k1, k2, k3, p1, p2, p3, q0, q1, q2, q3, u]
+         0   1   2   3   4   5   6   7   8   9   10  11  12  13
+
+``u`` is the strain energy accumulated from the segment's start (a quadrature that
+feeds back into nothing). With ``M1 = alpha (k1 - k1_0)``, ``M2 = beta k2``, ``M3 = k3``
+the moment balance gives the first-order curvature equations
+
+    alpha k1' = (beta - 1) k2 k3 + N2
+    beta  k2' = (1 - alpha) k1 k3 + alpha k1_0 k3 - N1
+          k3' = (alpha - beta) k1 k2 - alpha k1_0 k2
+
+(from ``M1' = M2 k3 - M3 k2 + N2`` etc. with constant ``k1_0`` on a segment).
+The variational equations ``Phi' = (df/dy) Phi`` are integrated with the same explicit
+RK4 scheme, so ``Phi`` is the exact derivative of the discrete map and Newton converges
+quadratically to the discrete solution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+NSTATE = 13  # unknowns per segment (u is not one)
+IDX_K1, IDX_K3, IDX_P2, IDX_Q0, IDX_U = 3, 5, 7, 9, 13
+
+
+@njit(cache=True, fastmath=False)
+def _rhs(y, k10, alpha, beta, dy):
+    N1, N2, N3 = y[0], y[1], y[2]
+    k1, k2, k3 = y[3], y[4], y[5]
+    q0, q1, q2, q3 = y[9], y[10], y[11], y[12]
+    dy[0] = N2 * k3 - N3 * k2
+    dy[1] = N3 * k1 - N1 * k3
+    dy[2] = N1 * k2 - N2 * k1
+    dy[3] = ((beta - 1.0) * k2 * k3 + N2) / alpha
+    dy[4] = ((1.0 - alpha) * k1 * k3 + alpha * k10 * k3 - N1) / beta
+    dy[5] = (alpha - beta) * k1 * k2 - alpha * k10 * k2
+    dy[6] = 2.0 * (q1 * q3 + q0 * q2)
+    dy[7] = 2.0 * (q2 * q3 - q0 * q1)
+    dy[8] = 2.0 * (q0 * q0 + q3 * q3 - 0.5)
+    dy[9] = 0.5 * (-q1 * k1 - q2 * k2 - q3 * k3)
+    dy[10] = 0.5 * (q0 * k1 - q3 * k2 + q2 * k3)
+    dy[11] = 0.5 * (q3 * k1 + q0 * k2 - q1 * k3)
+    dy[12] = 0.5 * (-q2 * k1 + q1 * k2 + q0 * k3)
+    m1 = k1 - k10
+    dy[13] = 0.5 * (alpha * m1 * m1 + beta * k2 * k2 + k3 * k3)
+
+
+@njit(cache=True, fastmath=False)
+def _rhs_var(y, P, k10, alpha, beta, dy, dP):
+    """Right-hand side and its action on the sensitivity matrix ``P`` (14 x ncol)."""
+    _rhs(y, k10, alpha, beta, dy)
+    N1, N2, N3 = y[0], y[1], y[2]
+    k1, k2, k3 = y[3], y[4], y[5]
+    q0, q1, q2, q3 = y[9], y[10], y[11], y[12]
+    ia, ib = 1.0 / alpha, 1.0 / beta
+    a3k2 = (beta - 1.0) * k3 * ia
+    a3k3 = (beta - 1.0) * k2 * ia
+    a4k1 = (1.0 - alpha) * k3 * ib
+    a4k3 = ((1.0 - alpha) * k1 + alpha * k10) * ib
+    a5k1 = (alpha - beta) * k2
+    a5k2 = (alpha - beta) * k1 - alpha * k10
+    m1 = alpha * (k1 - k10)
+    bk2 = beta * k2
+    for c in range(P.shape[1]):
+        PN1, PN2, PN3 = P[0, c], P[1, c], P[2, c]
+        Pk1, Pk2, Pk3 = P[3, c], P[4, c], P[5, c]
+        Pq0, Pq1, Pq2, Pq3 = P[9, c], P[10, c], P[11, c], P[12, c]
+        dP[0, c] = k3 * PN2 - k2 * PN3 - N3 * Pk2 + N2 * Pk3
+        dP[1, c] = k1 * PN3 - k3 * PN1 + N3 * Pk1 - N1 * Pk3
+        dP[2, c] = k2 * PN1 - k1 * PN2 + N1 * Pk2 - N2 * Pk1
+        dP[3, c] = a3k2 * Pk2 + a3k3 * Pk3 + ia * PN2
+        dP[4, c] = a4k1 * Pk1 + a4k3 * Pk3 - ib * PN1
+        dP[5, c] = a5k1 * Pk1 + a5k2 * Pk2
+        dP[6, c] = 2.0 * (q2 * Pq0 + q3 * Pq1 + q0 * Pq2 + q1 * Pq3)
+        dP[7, c] = 2.0 * (-q1 * Pq0 - q0 * Pq1 + q3 * Pq2 + q2 * Pq3)
+        dP[8, c] = 4.0 * (q0 * Pq0 + q3 * Pq3)
+        dP[9, c] = 0.5 * (-k1 * Pq1 - k2 * Pq2 - k3 * Pq3 - q1 * Pk1 - q2 * Pk2 - q3 * Pk3)
+        dP[10, c] = 0.5 * (k1 * Pq0 - k2 * Pq3 + k3 * Pq2 + q0 * Pk1 - q3 * Pk2 + q2 * Pk3)
+        dP[11, c] = 0.5 * (k1 * Pq3 + k2 * Pq0 - k3 * Pq1 + q3 * Pk1 + q0 * Pk2 - q1 * Pk3)
+        dP[12, c] = 0.5 * (-k1 * Pq2 + k2 * Pq1 + k3 * Pq0 - q2 * Pk1 + q1 * Pk2 + q0 * Pk3)
+        dP[13, c] = m1 * Pk1 + bk2 * Pk2 + k3 * Pk3
+
+
+@njit(cache=True, fastmath=False)
+def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
+    """RK4 over one segment of normalized ``length`` from ``y0`` (13 values, ``u = 0``).
+
+    Writes the end state (14) into ``y_end`` and ``d y_end / d y0`` (14 x 13) into ``P_end``.
+    """
+    n = 14
+    y = np.zeros(n)
+    y[:13] = y0
+    P = np.zeros((n, 13))
+    for i in range(13):
+        P[i, i] = 1.0
+    h = length / nsteps
+    k1y = np.empty(n); k2y = np.empty(n); k3y = np.empty(n); k4y = np.empty(n)
+    k1P = np.empty((n, 13)); k2P = np.empty((n, 13)); k3P = np.empty((n, 13)); k4P = np.empty((n, 13))
+    ys = np.empty(n); Ps = np.empty((n, 13))
+    for _ in range(nsteps):
+        _rhs_var(y, P, k10, alpha, beta, k1y, k1P)
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * k1y[i]
+            for c in range(13):
+                Ps[i, c] = P[i, c] + 0.5 * h * k1P[i, c]
+        _rhs_var(ys, Ps, k10, alpha, beta, k2y, k2P)
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * k2y[i]
+            for c in range(13):
+                Ps[i, c] = P[i, c] + 0.5 * h * k2P[i, c]
+        _rhs_var(ys, Ps, k10, alpha, beta, k3y, k3P)
+        for i in range(n):
+            ys[i] = y[i] + h * k3y[i]
+            for c in range(13):
+                Ps[i, c] = P[i, c] + h * k3P[i, c]
+        _rhs_var(ys, Ps, k10, alpha, beta, k4y, k4P)
+        w = h / 6.0
+        for i in range(n):
+            y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
+            for c in range(13):
+                P[i, c] += w * (k1P[i, c] + 2.0 * k2P[i, c] + 2.0 * k3P[i, c] + k4P[i, c])
+    y_end[:] = y
+    P_end[:, :] = P
+
+
+@njit(cache=True, fastmath=False)
+def segment_states(y0, k10, length, nsteps, alpha, beta):
+    """States (nsteps + 1, 14) at the RK4 nodes of one segment (no sensitivities)."""
+    n = 14
+    out = np.empty((nsteps + 1, n))
+    y = np.zeros(n)
+    y[:13] = y0
+    out[0] = y
+    h = length / nsteps
+    a = np.empty(n); b = np.empty(n); c = np.empty(n); d = np.empty(n); ys = np.empty(n)
+    for step in range(nsteps):
+        _rhs(y, k10, alpha, beta, a)
+        ys[:] = y + 0.5 * h * a
+        _rhs(ys, k10, alpha, beta, b)
+        ys[:] = y + 0.5 * h * b
+        _rhs(ys, k10, alpha, beta, c)
+        ys[:] = y + h * c
+        _rhs(ys, k10, alpha, beta, d)
+        y += (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
+        out[step + 1] = y
+    return out
+
+
+# Boundary-condition modes at the symmetric end (SPEC sections 3 and 7)
+BC_FORCE_FREE = 0  # N = 0 there (equivalent on the symmetric path; no rank loss)
+BC_LITERAL = 1     # N2 = 0 there and N1 = N2 = 0 at the loading point, as written in SPEC 3
+
+
+@njit(cache=True, fastmath=False)
+def loading_quaternion(theta, out, dout):
+    """Prescribed ``q`` at the loading point and its derivative in ``theta`` (SPEC 3)."""
+    r = np.sqrt(0.5)
+    c, s = np.cos(0.5 * theta), np.sin(0.5 * theta)
+    out[0] = r * c; out[1] = r * c; out[2] = r * s; out[3] = -r * s
+    dout[0] = -0.5 * r * s; dout[1] = -0.5 * r * s; dout[2] = 0.5 * r * c; dout[3] = -0.5 * r * c
+
+
+@njit(cache=True, fastmath=False)
+def quarter_system(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R, J, Jtheta, obs, dobs):
+    """Multiple-shooting residual of the symmetric quarter ring and its derivatives.
+
+    ``X`` holds the 13 start values of each of the ``m`` segments. Writes the residual
+    ``R`` (13 m), ``J = dR/dX`` (13 m x 13 m), ``Jtheta = dR/dtheta``, the observables
+    ``obs = [M_bar, U_bar]`` (moment ``-k3`` at the loading point; energy of the whole
+    ring, four quarters) and their gradients ``dobs`` (2 x 13 m).
+    """
+    m = lengths.shape[0]
+    R[:] = 0.0
+    J[:, :] = 0.0
+    Jtheta[:] = 0.0
+    dobs[:, :] = 0.0
+    y_end = np.empty(14)
+    P = np.empty((14, 13))
+    row = 0
+    # symmetric end S: p1 = p3 = 0, k3 = 0, q1 = q2 = 0 and N = 0 (or N2 = 0)
+    if bc_mode == BC_FORCE_FREE:
+        comps = (0, 1, 2, 6, 8, 5, 10, 11)
+    else:
+        comps = (1, 6, 8, 5, 10, 11, -1, -1)
+    for comp in comps:
+        if comp >= 0:
+            R[row] = X[comp]
+            J[row, comp] = 1.0
+            row += 1
+    energy = 0.0
+    qA = np.empty(4)
+    dqA = np.empty(4)
+    for j in range(m):
+        col = 13 * j
+        integrate_segment(X[col:col + 13], k10s[j], lengths[j], nsteps[j], alpha, beta, y_end, P)
+        energy += y_end[IDX_U]
+        for c in range(13):
+            dobs[1, col + c] = 4.0 * P[IDX_U, c]
+        if j < m - 1:
+            # joint: everything continuous except k1, of which k1 - k1_0 is continuous
+            nxt = col + 13
+            for i in range(13):
+                v = y_end[i] - X[nxt + i]
+                if i == IDX_K1:
+                    v += k10s[j + 1] - k10s[j]
+                R[row + i] = v
+                for c in range(13):
+                    J[row + i, col + c] = P[i, c]
+                J[row + i, nxt + i] = -1.0
+            row += 13
+        else:
+            loading_quaternion(theta, qA, dqA)
+            if bc_mode == BC_LITERAL:
+                for i in (0, 1):
+                    R[row] = y_end[i]
+                    for c in range(13):
+                        J[row, col + c] = P[i, c]
+                    row += 1
+            R[row] = y_end[IDX_P2]
+            for c in range(13):
+                J[row, col + c] = P[IDX_P2, c]
+            row += 1
+            for i in range(4):
+                R[row] = y_end[IDX_Q0 + i] - qA[i]
+                for c in range(13):
+                    J[row, col + c] = P[IDX_Q0 + i, c]
+                Jtheta[row] = -dqA[i]
+                row += 1
+            obs[0] = -y_end[IDX_K3]
+            for c in range(13):
+                dobs[0, col + c] = -P[IDX_K3, c]
+    obs[1] = 4.0 * energy
+
+
+@njit(cache=True, fastmath=False)
+def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
+    """States at every RK4 node of every segment, stacked: (sum(nsteps + 1), 14).
+
+    Joints appear twice (end of one segment, start of the next) because ``k1`` jumps
+    there; ``u`` restarts at zero on each segment.
+    """
+    m = lengths.shape[0]
+    total = 0
+    for j in range(m):
+        total += nsteps[j] + 1
+    out = np.empty((total, 14))
+    row = 0
+    for j in range(m):
+        block = segment_states(X[13 * j:13 * j + 13], k10s[j], lengths[j], nsteps[j], alpha, beta)
+        out[row:row + nsteps[j] + 1] = block
+        row += nsteps[j] + 1
+    return out

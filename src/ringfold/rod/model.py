@@ -1,0 +1,171 @@
+"""Multi-segment Kirchhoff rod boundary-value problem of a symmetric quarter ring.
+
+Contract: turn a ring with two mirror symmetries and a section stiffness into the
+continuation problem ``R(X, theta) = 0`` of SPEC section 3, solved by multiple shooting
+(one shooting interval per segment of constant natural curvature, RK4 with the
+variational equations for the exact Jacobian of the discrete map), and rebuild states
+along the quarter from a solution. Everything is normalized with ``R0`` and ``GJ``.
+
+The quarter runs from the symmetric point ``S`` (on ``+E2``, tangent ``+E3``) to the
+loading corner ``A`` (on ``+E3``, tangent ``-E2``). Unknowns: the 13 start values
+``N1..3, k1..3, p1..3, q0..3`` of each of the ``m`` segments. Conditions: 13 boundary
+conditions and ``13 (m - 1)`` joint conditions.
+
+This module does not follow paths or interpret results (see :mod:`ringfold.fold`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..continuation import Evaluation
+from ..geometry import Ring, SegmentKind
+from . import _kernels as K
+
+__all__ = ["QuarterRodProblem", "RodOptions", "SymmetricEnd"]
+
+
+class SymmetricEnd(enum.Enum):
+    """Force condition imposed at the symmetric end ``S``.
+
+    ``FORCE_FREE`` imposes ``N = 0`` there (and drops ``N1 = N2 = 0`` at the loading point,
+    then implied): equivalent on the symmetric path and free of the rank loss of the
+    literal conditions when the section at ``S`` has turned by 90 degrees (SPEC 7).
+    ``LITERAL`` imposes the conditions as written in SPEC 3 (``N2 = 0`` at ``S``,
+    ``N1 = N2 = 0`` at ``A``).
+    """
+
+    FORCE_FREE = "force_free"
+    LITERAL = "literal"
+
+
+@dataclass(frozen=True)
+class RodOptions:
+    """Discretization of the rod model.
+
+    Parameters
+    ----------
+    max_step_length
+        Largest RK4 step as a fraction of ``R0``.
+    max_step_turning
+        Largest natural tangent turning per RK4 step (rad); limits steps in the short,
+        sharply curved corners (SPEC 7).
+    min_steps
+        Fewest RK4 steps on any non-empty segment.
+    symmetric_end
+        :class:`SymmetricEnd` condition.
+    """
+
+    max_step_length: float = 0.05
+    max_step_turning: float = 0.1
+    min_steps: int = 2
+    symmetric_end: SymmetricEnd = SymmetricEnd.FORCE_FREE
+
+    def __post_init__(self) -> None:
+        for name in ("max_step_length", "max_step_turning"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"RodOptions.{name} must be positive, got {v!r}")
+        if int(self.min_steps) < 1:
+            raise ValueError(f"RodOptions.min_steps must be >= 1, got {self.min_steps!r}")
+        object.__setattr__(self, "symmetric_end", SymmetricEnd(self.symmetric_end))
+
+    def refined(self, factor: float) -> "RodOptions":
+        """A copy with both step limits divided by ``factor``."""
+        return RodOptions(self.max_step_length / factor, self.max_step_turning / factor,
+                          self.min_steps, self.symmetric_end)
+
+
+class QuarterRodProblem:
+    """The quarter-ring shooting problem, ``R(X, theta)`` (see module docstring).
+
+    Parameters
+    ----------
+    ring
+        A ring with two mirror symmetries (even-sided polygon or circle).
+    alpha, beta
+        Stiffness ratios ``EI1/GJ`` and ``EI2/GJ``.
+    options
+        :class:`RodOptions`.
+    """
+
+    def __init__(self, ring: Ring, alpha: float, beta: float, options: RodOptions = RodOptions()):
+        segments = ring.quarter_segments()
+        R0 = ring.R0
+        self.ring = ring
+        self.alpha = float(alpha)
+        self.beta = float(beta)
+        self.options = options
+        self.lengths = np.array([s.length / R0 for s in segments])
+        self.k10 = np.array([s.curvature * R0 for s in segments])
+        self.kinds = tuple(s.kind for s in segments)
+        steps = []
+        for L, k in zip(self.lengths, self.k10):
+            n = max(math.ceil(L / options.max_step_length), math.ceil(abs(k) * L / options.max_step_turning))
+            steps.append(max(options.min_steps, n) if L > 0 else 1)
+        self.nsteps = np.array(steps, dtype=np.int64)
+        self.m = len(segments)
+        self.size = 13 * self.m
+        self._bc = K.BC_FORCE_FREE if options.symmetric_end is SymmetricEnd.FORCE_FREE else K.BC_LITERAL
+        n = self.size
+        self._R = np.empty(n)
+        self._J = np.empty((n, n))
+        self._Jt = np.empty(n)
+        self._obs = np.empty(2)
+        self._dobs = np.empty((2, n))
+        self.ring_length_bar = 4.0 * float(self.lengths.sum())
+
+    # --- continuation protocol ----------------------------------------------------
+    def evaluate(self, X: np.ndarray, theta: float) -> Evaluation:
+        """Residual, Jacobians and observables ``[M_bar, U_bar]`` at ``(X, theta)``."""
+        K.quarter_system(np.ascontiguousarray(X, dtype=float), float(theta), self.lengths, self.k10, self.nsteps,
+                         self.alpha, self.beta, self._bc, self._R, self._J, self._Jt, self._obs, self._dobs)
+        return Evaluation(self._R.copy(), self._J.copy(), self._Jt.copy(), self._obs.copy(), self._dobs.copy(),
+                          np.zeros(2))
+
+    # --- helpers ------------------------------------------------------------------
+    def deployed_guess(self) -> np.ndarray:
+        """Start values of every segment for the flat, stress-free ring (``theta = 0``)."""
+        X = np.zeros(self.size)
+        # S: on +E2 with tangent +E3 (frame = identity); heading psi measured from E3 towards -E2
+        y, z = float(self.ring.symmetric_point[1] / self.ring.R0), 0.0
+        psi = 0.0
+        for j, (L, k) in enumerate(zip(self.lengths, self.k10)):
+            base = 13 * j
+            X[base + 3] = k
+            X[base + 7], X[base + 8] = y, z
+            X[base + 9], X[base + 10] = math.cos(0.5 * psi), math.sin(0.5 * psi)
+            # advance along the arc: tangent (dy, dz) = (-sin psi, cos psi)
+            dpsi = k * L
+            if abs(dpsi) < 1e-12:
+                y -= L * math.sin(psi)
+                z += L * math.cos(psi)
+            else:
+                y += (math.cos(psi + dpsi) - math.cos(psi)) / k
+                z += (math.sin(psi + dpsi) - math.sin(psi)) / k
+            psi += dpsi
+        return X
+
+    def states(self, X: np.ndarray) -> np.ndarray:
+        """States (nodes, 14) at every RK4 node of the quarter, segment after segment."""
+        return K.quarter_states(np.ascontiguousarray(X, dtype=float), self.lengths, self.k10, self.nsteps,
+                                self.alpha, self.beta)
+
+    def node_layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length from ``S`` (normalized) and segment index of every node of :meth:`states`."""
+        s_nodes, seg_idx = [], []
+        s0 = 0.0
+        for j, (L, n) in enumerate(zip(self.lengths, self.nsteps)):
+            s_nodes.append(s0 + np.linspace(0.0, L, n + 1))
+            seg_idx.append(np.full(n + 1, j))
+            s0 += L
+        return np.concatenate(s_nodes), np.concatenate(seg_idx)
+
+    @property
+    def side_segments(self) -> np.ndarray:
+        """Indices of the quarter's segments that are polygon sides."""
+        return np.array([j for j, k in enumerate(self.kinds) if k is SegmentKind.SIDE], dtype=int)
