@@ -1,0 +1,330 @@
+"""What a fold produces (SPEC section 4), computed from a stored :class:`FoldResult`.
+
+Contract: pure functions of a fold result: the snapping point, the zero crossings of
+the moment, the unloaded equilibria and their stability, bistability and the
+classification (foldable / inverts / unfoldable), and the folded shape (loops,
+straightness of the sides, self-contact, packing ratio). Nothing here solves an
+equilibrium again; interpolation between path points uses the stored derivatives along
+the path (cubic Hermite in the path arclength).
+
+Conventions: ``theta`` in rad, ``M_bar = M R0 / GJ``, ``U_bar = U R0 / GJ`` (whole ring).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import shape
+from .fold import FoldResult
+from .geometry import PolygonRing, SegmentKind, admissible_curvature_range
+
+__all__ = [
+    "Equilibrium",
+    "FoldState",
+    "FoldSummary",
+    "FoldedShape",
+    "SnappingPoint",
+    "folded_shape",
+    "snapping_point",
+    "summarize",
+    "unloaded_equilibria",
+    "zero_crossings",
+]
+
+#: Sides count as straight when their folded curvature is below this fraction of the
+#: force-free folded curvature offset ``4 pi / L_ring`` (SPEC 6).
+STRAIGHT_SIDE_TOLERANCE = 0.1
+
+#: Hermite subdivisions of each node interval for the folded outline (areas, turning).
+OUTLINE_SUBDIVISIONS = 4
+
+
+class FoldState(enum.Enum):
+    """Classification of a ring by its fold (SPEC 4)."""
+
+    FOLDABLE = "foldable"      # second energy minimum in a compact multi-loop state
+    INVERTS = "inverts"        # second minimum, but a single loop turned inside out
+    UNFOLDABLE = "unfoldable"  # no second minimum: energy rises all the way
+    UNKNOWN = "unknown"        # the path did not reach theta_end
+
+
+@dataclass(frozen=True)
+class SnappingPoint:
+    """The first moment peak along the path: under moment control the ring snaps there."""
+
+    theta: float
+    moment_bar: float
+    energy_bar: float
+    interior: bool  # False when the moment never peaks before the end of the path
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """An unloaded equilibrium (``M = 0``) along the path."""
+
+    theta: float
+    energy_bar: float
+    stable: bool  # local minimum of U(theta) (dM/dtheta > 0 there, or U falling into the end)
+
+
+@dataclass(frozen=True)
+class FoldedShape:
+    """The configuration at the end of the path, interpreted."""
+
+    theta: float
+    loops: int
+    turning_number: float
+    packing_ratio: float
+    filled_area: float          # m^2, projected onto the configuration's plane
+    planarity: float            # RMS out-of-plane distance over RMS radius (0: flat)
+    straight_sides: bool
+    side_curvature_ratio: float  # max |k1| on the sides over 4 pi R0 / L_ring (nan: no sides)
+    self_intersecting: bool
+    contacts: tuple = ()
+
+
+@dataclass(frozen=True)
+class FoldSummary:
+    """The answers a user wants from one fold."""
+
+    description: str
+    status: str
+    message: str
+    wall_seconds: float
+    peak_moment: float
+    theta_at_peak: float
+    energy_at_pi: float
+    energy_at_pi_force_free: float
+    moment_at_end: float
+    theta_end: float
+    zero_crossings: tuple[float, ...]
+    stable_states: tuple[float, ...]
+    energy_barrier: float
+    bistable: bool
+    state: FoldState
+    loops: int
+    packing_ratio: float
+    straight_sides: bool
+    self_intersecting: bool
+    admissible_curvature: tuple[float, float] | None
+    path_points: int
+    max_residual: float
+    max_quaternion_norm_error: float
+    alpha: float
+    beta: float
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (enums as their values, tuples as lists)."""
+        out = {}
+        for k, v in self.__dict__.items():
+            if isinstance(v, enum.Enum):
+                v = v.value
+            elif isinstance(v, tuple):
+                v = list(v)
+            elif isinstance(v, (np.floating, np.integer, np.bool_)):
+                v = v.item()
+            out[k] = v
+        return out
+
+
+# --- interpolation along the path ---------------------------------------------------
+
+def _hermite(a, b, ma, mb, u):
+    """Cubic Hermite on ``[0, 1]`` with end values ``a, b`` and end slopes ``ma, mb``."""
+    h00 = 2 * u**3 - 3 * u**2 + 1
+    h10 = u**3 - 2 * u**2 + u
+    h01 = -2 * u**3 + 3 * u**2
+    h11 = u**3 - u**2
+    return h00 * a + h10 * ma + h01 * b + h11 * mb
+
+
+def _interval_root(f0, f1, m0, m1, target=0.0):
+    """Root in ``[0, 1]`` of the cubic Hermite through (f0, m0), (f1, m1) minus target."""
+    a, b = f0 - target, f1 - target
+    c2 = 3 * (b - a) - 2 * m0 - m1
+    c3 = 2 * (a - b) + m0 + m1
+    roots = np.roots([c3, c2, m0, a]) if abs(c3) > 1e-300 else np.roots([c2, m0, a])
+    real = sorted(r.real for r in roots if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1 + 1e-12)
+    if real:
+        return float(min(max(real[0], 0.0), 1.0))
+    return float(a / (a - b)) if a != b else 0.5
+
+
+def _interp_at(result: FoldResult, i: int, u: float):
+    """(theta, M_bar, U_bar) at fraction ``u`` of the path interval ``[i, i+1]``."""
+    p = result.path
+    h = p.arclength[i + 1] - p.arclength[i]
+    th = _hermite(p.theta[i], p.theta[i + 1], p.dtheta_ds[i] * h, p.dtheta_ds[i + 1] * h, u)
+    M = _hermite(p.moment_bar[i], p.moment_bar[i + 1], p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h, u)
+    U = _hermite(p.energy_bar[i], p.energy_bar[i + 1], p.denergy_ds[i] * h, p.denergy_ds[i + 1] * h, u)
+    return float(th), float(M), float(U)
+
+
+# --- SPEC 4 quantities ----------------------------------------------------------------
+
+def snapping_point(result: FoldResult) -> SnappingPoint:
+    """First local maximum of ``M_bar`` along the path (Hermite-refined).
+
+    If the moment never peaks before the path ends, the largest value on the path is
+    returned with ``interior=False``.
+    """
+    p = result.path
+    if len(p) == 0:
+        return SnappingPoint(math.nan, math.nan, math.nan, False)
+    dM = p.dmoment_ds
+    for i in range(len(p) - 1):
+        if dM[i] > 0.0 >= dM[i + 1]:
+            h = p.arclength[i + 1] - p.arclength[i]
+            # root of dM/ds: derivative of the Hermite cubic of M(s), a quadratic in u
+            a, b, ma, mb = p.moment_bar[i], p.moment_bar[i + 1], dM[i] * h, dM[i + 1] * h
+            c2 = 3 * (b - a) - 2 * ma - mb
+            c3 = 2 * (a - b) + ma + mb
+            roots = np.roots([3 * c3, 2 * c2, ma]) if abs(c3) > 1e-300 else np.roots([2 * c2, ma])
+            real = [r.real for r in roots if abs(r.imag) < 1e-9 and 0.0 <= r.real <= 1.0]
+            u = real[0] if real else 0.5
+            th, M, U = _interp_at(result, i, u)
+            return SnappingPoint(th, M, U, True)
+    i = int(np.argmax(p.moment_bar))
+    return SnappingPoint(float(p.theta[i]), float(p.moment_bar[i]), float(p.energy_bar[i]), False)
+
+
+def _moment_tolerance(result: FoldResult) -> float:
+    p = result.path
+    return 1e-6 * max(1.0, float(np.max(np.abs(p.moment_bar)))) if len(p) else 1e-6
+
+
+def zero_crossings(result: FoldResult) -> list[tuple[float, int]]:
+    """Zero crossings of ``M_bar`` strictly inside the path, as ``(theta, direction)``.
+
+    ``direction`` is ``+1`` when the moment rises through zero along the path, ``-1``
+    when it falls. The flat start and a zero moment at the very end are not crossings.
+    """
+    p = result.path
+    tol = _moment_tolerance(result)
+    out = []
+    M = p.moment_bar
+    for i in range(len(p) - 1):
+        a, b = M[i], M[i + 1]
+        if i == 0 and abs(a) <= tol:
+            continue
+        if i + 1 == len(p) - 1 and abs(b) <= tol:
+            continue
+        if (a > 0.0 >= b) or (a < 0.0 <= b):
+            h = p.arclength[i + 1] - p.arclength[i]
+            u = _interval_root(a, b, p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h)
+            th, _, _ = _interp_at(result, i, u)
+            out.append((th, 1 if b > a else -1))
+    return out
+
+
+def unloaded_equilibria(result: FoldResult) -> list[Equilibrium]:
+    """Equilibria without load along the path: the flat start, zero crossings, the end.
+
+    A crossing where the moment rises through zero is a local energy minimum (stable);
+    one where it falls is a maximum (the barrier). The end of the path counts when the
+    moment vanishes there; it is stable when the energy falls into it.
+    """
+    p = result.path
+    if len(p) == 0:
+        return []
+    tol = _moment_tolerance(result)
+    eqs = [Equilibrium(float(p.theta[0]), float(p.energy_bar[0]), True)]
+    for th, direction in zero_crossings(result):
+        i = min(int(np.searchsorted(p.theta, th)), len(p) - 1)
+        U = float(np.interp(th, p.theta[max(i - 1, 0):i + 1], p.energy_bar[max(i - 1, 0):i + 1])) if i > 0 else float(p.energy_bar[0])
+        eqs.append(Equilibrium(th, U, direction > 0))
+    if len(p) > 1 and abs(p.moment_bar[-1]) <= tol:
+        # energy falling into the end (M < 0 just before) makes it a minimum
+        before = p.moment_bar[-2]
+        eqs.append(Equilibrium(float(p.theta[-1]), float(p.energy_bar[-1]), bool(before < 0.0)))
+    return eqs
+
+
+def _side_curvature_ratio(result: FoldResult, index: int) -> float:
+    kinds = result.segment_kinds
+    sides = [j for j, k in enumerate(kinds) if k is SegmentKind.SIDE]
+    if not sides:
+        return math.nan
+    mask = np.isin(result.node_segment, sides)
+    k1 = result.quarter_states[index][mask, 3]
+    offset = 4.0 * math.pi / result.ring_length_bar
+    return float(np.max(np.abs(k1)) / offset)
+
+
+def folded_shape(result: FoldResult, index: int = -1) -> FoldedShape:
+    """Interpret the configuration at path point ``index`` (default: the end)."""
+    index = index % len(result.path)
+    conf = result.configuration(index)
+    pts = conf.points
+    outline = shape.project_to_plane(conf.resampled(OUTLINE_SUBDIVISIONS))
+    turning = shape.turning_number(outline)
+    area = shape.filled_area(outline)
+    ratio = _side_curvature_ratio(result, index)
+    contacts = shape.find_self_contacts(pts, result.section.height)
+    return FoldedShape(
+        theta=float(conf.theta), loops=int(round(abs(turning))), turning_number=float(turning),
+        packing_ratio=area / result.ring.area, filled_area=area, planarity=shape.planarity(pts),
+        straight_sides=bool(ratio <= STRAIGHT_SIDE_TOLERANCE) if math.isfinite(ratio) else False,
+        side_curvature_ratio=ratio, self_intersecting=bool(contacts), contacts=tuple(contacts),
+    )
+
+
+def summarize(result: FoldResult) -> FoldSummary:
+    """All SPEC 4 answers for one fold."""
+    p = result.path
+    peak = snapping_point(result)
+    eqs = unloaded_equilibria(result)
+    stable = [e for e in eqs if e.stable]
+    unstable = [e for e in eqs if not e.stable]
+    bistable = len(stable) >= 2
+    completed = result.status.ok
+    shape_end = folded_shape(result) if len(p) else None
+    if not completed:
+        state = FoldState.UNKNOWN
+    elif not bistable:
+        state = FoldState.UNFOLDABLE
+    elif shape_end.loops == 1:
+        state = FoldState.INVERTS
+    else:
+        state = FoldState.FOLDABLE
+    barrier = max((e.energy_bar for e in unstable), default=math.nan)
+    ring = result.ring
+    admissible = admissible_curvature_range(ring.sides, ring.size) if isinstance(ring, PolygonRing) else None
+    reached_pi = completed and abs(p.theta[-1] - math.pi) < 1e-9
+    return FoldSummary(
+        description=ring.description,
+        status=result.status.value,
+        message=result.message,
+        wall_seconds=result.wall_seconds,
+        peak_moment=peak.moment_bar,
+        theta_at_peak=peak.theta,
+        energy_at_pi=float(p.energy_bar[-1]) if reached_pi else math.nan,
+        energy_at_pi_force_free=8.0 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar,
+        moment_at_end=float(p.moment_bar[-1]) if len(p) else math.nan,
+        theta_end=float(p.theta[-1]) if len(p) else math.nan,
+        zero_crossings=tuple(th for th, _ in zero_crossings(result)),
+        stable_states=tuple(e.theta for e in stable),
+        energy_barrier=barrier,
+        bistable=bistable,
+        state=state,
+        loops=shape_end.loops if shape_end else 0,
+        packing_ratio=shape_end.packing_ratio if shape_end else math.nan,
+        straight_sides=shape_end.straight_sides if shape_end else False,
+        self_intersecting=shape_end.self_intersecting if shape_end else False,
+        admissible_curvature=admissible,
+        path_points=len(p),
+        max_residual=float(np.max(p.residual_norm)) if len(p) else math.nan,
+        max_quaternion_norm_error=float(np.max(p.quaternion_norm_error)) if len(p) else math.nan,
+        alpha=result.stiffness.alpha,
+        beta=result.stiffness.beta,
+        extra={
+            "side_curvature_ratio": shape_end.side_curvature_ratio if shape_end else math.nan,
+            "planarity": shape_end.planarity if shape_end else math.nan,
+            "turning_number": shape_end.turning_number if shape_end else math.nan,
+        },
+    )
