@@ -108,7 +108,8 @@ class ContinuationSettings:
     initial_step, min_step, max_step
         Arclength step bounds.
     max_lam_step
-        Largest change of ``lam`` per step (resolution of the recorded curves).
+        Largest predicted change of ``lam`` per step (resolution of the recorded curves;
+        the corrector may move a little further where the branch curves).
     max_tangent_angle
         Largest angle (rad) between successive tangents; bigger turns shrink the step.
     tolerance
@@ -283,7 +284,7 @@ def _det_sign(jac_x: np.ndarray) -> int:
 
 def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,
                     settings: ContinuationSettings = ContinuationSettings(),
-                    progress: Callable[[float], None] | None = None) -> Branch:
+                    progress: Callable[[float], None] | None = None, parameter_name: str = "lam") -> Branch:
     """Follow the solution curve through ``(x0, lam0)`` until ``lam = lam_end``.
 
     Parameters
@@ -298,6 +299,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         Step control.
     progress
         Called with the fraction ``(lam - lam0) / (lam_end - lam0)`` of the furthest point.
+    parameter_name
+        How messages name the parameter.
 
     Returns
     -------
@@ -351,7 +354,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
 
     start = _correct(problem, x0, lam0, None, settings.tolerance, 2 * settings.max_iterations, counter)
     if not start.converged:
-        return finish(Status.START_FAILED, f"start point at lam = {lam0} did not converge: {start.reason}")
+        return finish(Status.START_FAILED, f"start point at {parameter_name} = {lam0} did not converge: {start.reason}")
     tangent = _tangent(start.evaluation, None)
     if direction < 0:
         tangent = (-tangent[0], -tangent[1])
@@ -378,7 +381,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             ds *= 0.5
             if ds < settings.min_step:
                 return finish(Status.STEP_TOO_SMALL,
-                              f"step size fell below {settings.min_step:g} near lam = {lam:.6g} "
+                              f"step size fell below {settings.min_step:g} near {parameter_name} = {lam:.6g} "
                               f"(s = {s:.6g}); last failure: {reason}")
         # reached the end parameter? land exactly on it at fixed lam
         if (out.lam - lam_end) * direction >= 0.0:
@@ -386,16 +389,16 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             guess = x + f * (out.x - x)
             end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter)
             if not end.converged:
-                return finish(Status.STEP_TOO_SMALL, f"final solve at lam = {lam_end} failed: {end.reason}")
+                return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
             end_tangent = _tangent(end.evaluation, tangent)
             s_end = s + f * ds
             _detect(cols, special, end_tangent, end.evaluation, s_end, end.lam)
             record(end, s_end, end_tangent)
-            return finish(Status.COMPLETED, f"reached lam = {lam_end}")
+            return finish(Status.COMPLETED, f"reached {parameter_name} = {lam_end:.6g}")
         if (out.lam - lam0) * direction < 0.0:
             _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
             record(out, s + ds, new_tangent)
-            return finish(Status.TURNED_BACK, f"the branch turned back past the start parameter lam = {lam0}")
+            return finish(Status.TURNED_BACK, f"the branch turned back past the start {parameter_name} = {lam0}")
         _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
         s += ds
         record(out, s, new_tangent)
@@ -405,7 +408,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         if angle > settings.max_tangent_angle:
             factor = min(factor, settings.max_tangent_angle / angle)
         ds *= min(2.0, max(0.5, factor))
-    return finish(Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at lam = {lam:.6g}")
+    return finish(Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at {parameter_name} = {lam:.6g}")
 
 
 def _detect(cols, special, tangent, ev, s_new, lam_new):

@@ -286,8 +286,12 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
     model = Model(model)
     stiffness = Stiffness(section, material)
     problem = QuarterRodProblem(ring, stiffness.alpha, stiffness.beta, options)
+    guess = problem.deployed_guess()
+    # load the compiled kernels (on-disk JIT cache) before the clock starts
+    problem.evaluate(guess, 0.0)
+    problem.states(guess)
     start = time.perf_counter()
-    branch = continue_branch(problem, problem.deployed_guess(), 0.0, loading.theta_end, continuation, progress)
+    branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
     states = np.array([problem.states(x) for x in branch.x]) if len(branch) else np.zeros((0, 0, 14))
     wall = time.perf_counter() - start
     node_s, node_segment = problem.node_layout()

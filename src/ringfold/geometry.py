@@ -310,12 +310,11 @@ def _side_length_circumradius(n: int, c: float, R0: float) -> float:
         sagitta = Rn - math.sqrt(Rn * Rn - half_chord * half_chord)
         if R0 * math.cos(a) + sagitta <= R0:
             return 2.0 * Rn * math.asin(half_chord / Rn)
-    # otherwise the side midpoint is outermost: arc centre at distance d on the bisector
-    d = R0 - Rn
-    disc = Rn * Rn - (d * math.sin(a)) ** 2
-    t = d * math.cos(a) + math.sqrt(max(disc, 0.0))
-    beta = math.atan2(t * math.sin(a), t * math.cos(a) - d)
-    return 2.0 * beta * Rn
+    # otherwise the side midpoint is outermost: arc centre C at d = R0 - Rn on the bisector;
+    # in the triangle (O, C, vertex) the angle at the vertex is asin(d sin a / Rn), so the
+    # arc's half-angle seen from C is a + asin((c - 1) sin a) (pi/2 + a at the cusp)
+    gamma = math.asin(min(1.0, (c - 1.0) * math.sin(a)))
+    return 2.0 * (a + gamma) * Rn
 
 
 def _side_length(n: int, c: float, R0: float, size: SizeConvention) -> float:

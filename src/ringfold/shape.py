@@ -623,38 +623,68 @@ def _segment_distances(
 
 def _merge_hits(
     hi: np.ndarray, hj: np.ndarray, hd: np.ndarray, n: int
-) -> list[int]:
+) -> np.ndarray:
     """Cluster hit pairs and return the index of the closest pair per cluster.
 
     Two hits ``(i, j)`` and ``(i', j')`` are adjacent when (cyclically)
     ``|i - i'| <= 2`` and ``|j - j'| <= 2`` (or with the roles of the two
-    segments swapped).  Clusters are the connected components.
+    segments swapped).  Clusters are the connected components, found by
+    vectorised label propagation with pointer jumping.
+
+    Parameters
+    ----------
+    hi, hj : numpy.ndarray of int, shape (h,)
+        Segment indices of the hits, ``hi < hj``, unique pairs.
+    hd : numpy.ndarray, shape (h,)
+        Distances of the hits.
+    n : int
+        Number of segments (for cyclic index differences).
+
+    Returns
+    -------
+    numpy.ndarray of int, shape (c,)
+        Indices into the hits of the closest pair of each cluster, sorted by
+        ``(hi, hj)``.
     """
-    index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(hi, hj))}
-    parent = list(range(len(hi)))
-
-    def find(k: int) -> int:
-        while parent[k] != k:
-            parent[k] = parent[parent[k]]
-            k = parent[k]
-        return k
-
-    shifts = range(-2, 3)
-    for k, (a, b) in enumerate(zip(hi, hj)):
-        for da in shifts:
-            for db in shifts:
-                u, v = (int(a) + da) % n, (int(b) + db) % n
-                other = index.get((min(u, v), max(u, v)))
-                if other is not None:
-                    ra, rb = find(k), find(other)
-                    if ra != rb:
-                        parent[ra] = rb
-    best: dict[int, int] = {}
-    for k in range(len(hi)):
-        root = find(k)
-        if root not in best or hd[k] < hd[best[root]]:
-            best[root] = k
-    return sorted(best.values(), key=lambda k: (int(hi[k]), int(hj[k])))
+    h = len(hi)
+    hi = hi.astype(np.int64)
+    hj = hj.astype(np.int64)
+    keys = hi * n + hj
+    order = np.argsort(keys, kind="stable")
+    skeys = keys[order]
+    src: list[np.ndarray] = []
+    dst: list[np.ndarray] = []
+    for da in range(-2, 3):
+        for db in range(-2, 3):
+            if da == 0 and db == 0:
+                continue
+            u = (hi + da) % n
+            v = (hj + db) % n
+            k = np.minimum(u, v) * n + np.maximum(u, v)
+            pos = np.minimum(np.searchsorted(skeys, k), h - 1)
+            match = (skeys[pos] == k) & (u != v)
+            src.append(np.nonzero(match)[0])
+            dst.append(order[pos[match]])
+    eu = np.concatenate(src)
+    ev = np.concatenate(dst)
+    lab = np.arange(h)
+    while True:
+        old = lab.copy()
+        np.minimum.at(lab, eu, lab[ev])
+        np.minimum.at(lab, ev, lab[eu])
+        while True:
+            jumped = lab[lab]
+            if np.array_equal(jumped, lab):
+                break
+            lab = jumped
+        if np.array_equal(lab, old):
+            break
+    # closest hit of each cluster: sort by (label, distance), take the first
+    by = np.lexsort((hd, lab))
+    first = np.ones(h, dtype=bool)
+    first[1:] = lab[by][1:] != lab[by][:-1]
+    best = by[first]
+    return best[np.lexsort((hj[best], hi[best]))]
 
 
 def find_self_contacts(

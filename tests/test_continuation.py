@@ -1,0 +1,131 @@
+"""The continuation engine on toy problems with known folds (no rods involved)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ringfold.continuation import (ContinuationSettings, Evaluation, SpecialPointKind, Status, continue_branch,
+                                   newton)
+
+
+class Cubic:
+    """R(x, lam) = x^3 - 3x - lam, coupled to a passive second unknown y = x / 2.
+
+    Folds at x = -1 (lam = 2) and x = 1 (lam = -2): starting at lam = -4 the branch
+    turns twice before reaching lam = 4. Observable: x, with gradient (1, 0).
+    """
+
+    def evaluate(self, X, lam):
+        x, y = X
+        r = np.array([x**3 - 3 * x - lam, y - 0.5 * x])
+        J = np.array([[3 * x**2 - 3, 0.0], [-0.5, 1.0]])
+        return Evaluation(r, J, np.array([-1.0, 0.0]), np.array([x]), np.array([[1.0, 0.0]]), np.zeros(1))
+
+
+def _start_x(lam):
+    roots = np.roots([1, 0, -3, -lam])
+    return float(min(roots[abs(roots.imag) < 1e-12].real))
+
+
+def test_cubic_s_curve_turning_points_and_stability():
+    x0 = _start_x(-4.0)
+    br = continue_branch(Cubic(), np.array([x0, x0 / 2]), -4.0, 4.0)
+    assert br.status is Status.COMPLETED
+    assert br.lam[-1] == 4.0
+    tps = [sp for sp in br.special_points if sp.kind is SpecialPointKind.TURNING_POINT]
+    # exact folds at lam = +2 then -2; cubic Hermite location error is O(h^4), h <= 0.05 in lam
+    assert [round(sp.lam, 4) for sp in tps] == [2.0, -2.0]
+    for sp, exact in zip(tps, (2.0, -2.0)):
+        assert sp.lam == pytest.approx(exact, abs=1e-5)
+    # det(R_x) changes sign at each fold: parity 0 -> 1 -> 0 along the S
+    assert list(np.unique(br.stability_parity)) == [0, 1]
+    middle = br.stability_parity == 1
+    assert np.all(np.abs(br.x[middle, 0]) <= 1.0 + 1e-9)   # the unstable middle part |x| < 1
+    assert np.all(br.residual_norm <= 1e-10)
+    # observable derivative along the path equals dx/ds from the tangent
+    assert np.allclose(br.observables_ds[:, 0], br.tangent_x[:, 0], atol=1e-14)
+    # passive unknown stays consistent
+    assert np.allclose(br.x[:, 1], br.x[:, 0] / 2, atol=1e-12)
+
+
+def test_steps_resolve_the_parameter():
+    x0 = _start_x(-4.0)
+    settings = ContinuationSettings(max_lam_step=0.02)
+    br = continue_branch(Cubic(), np.array([x0, x0 / 2]), -4.0, 4.0, settings)
+    # the limit applies to the predictor; the corrector may move lam a little further
+    # where the branch curves (near the folds): allow 10 %
+    assert np.max(np.abs(np.diff(br.lam))) <= 0.02 * 1.1
+    assert np.median(np.abs(np.diff(br.lam))) == pytest.approx(0.02, rel=1e-3)
+
+
+class Pitchfork:
+    """R = x (lam - x^2): the trivial branch x = 0 loses stability at lam = 0 without a fold."""
+
+    def evaluate(self, X, lam):
+        x = X[0]
+        return Evaluation(np.array([x * (lam - x * x)]), np.array([[lam - 3 * x * x]]), np.array([x]))
+
+
+def test_branch_point_is_detected_inside_its_bracket():
+    br = continue_branch(Pitchfork(), np.array([0.0]), -1.0, 1.0)
+    assert br.status is Status.COMPLETED
+    (bp,) = br.special_points
+    assert bp.kind is SpecialPointKind.BRANCH_POINT
+    assert br.lam[bp.index] < 0.0 < br.lam[bp.index + 1]
+    assert np.all(br.stability_parity[br.lam > 0] == 1)
+
+
+class Blowup:
+    """R = x - lam, but undefined (NaN) past lam = 0.5: the engine must stop cleanly."""
+
+    def evaluate(self, X, lam):
+        if lam > 0.5:
+            return Evaluation(np.array([math.nan]), np.array([[1.0]]), np.array([-1.0]))
+        return Evaluation(np.array([X[0] - lam]), np.array([[1.0]]), np.array([-1.0]))
+
+
+def test_failure_keeps_the_converged_part_with_a_reason():
+    br = continue_branch(Blowup(), np.array([0.0]), 0.0, 1.0, parameter_name="theta")
+    assert br.status is Status.STEP_TOO_SMALL
+    assert "theta" in br.message and "not finite" in br.message
+    assert br.lam.max() <= 0.5
+    assert br.lam.max() > 0.5 - 1e-5  # it got as close as the minimum step allows
+    assert np.allclose(br.x[:, 0], br.lam)
+
+
+def test_start_failure_is_reported():
+    br = continue_branch(Blowup(), np.array([0.0]), 0.7, 1.0)
+    assert br.status is Status.START_FAILED
+    assert len(br) == 0
+
+
+class Parabola:
+    """R = x^2 + lam - 1: from (x=1, lam=0) the branch folds at lam = 1 and returns."""
+
+    def evaluate(self, X, lam):
+        x = X[0]
+        return Evaluation(np.array([x * x + lam - 1]), np.array([[2 * x]]), np.array([1.0]))
+
+
+def test_branch_that_turns_back():
+    br = continue_branch(Parabola(), np.array([1.0]), 0.0, 2.0)
+    assert br.status is Status.TURNED_BACK
+    (tp,) = br.special_points
+    # cubic Hermite location error O(h^4) with arclength steps h ~ 0.05: ~6e-6
+    assert tp.lam == pytest.approx(1.0, abs=1e-5)
+    assert br.x[-1, 0] < 0  # came back down the other half
+
+
+def test_newton_quadratic_convergence():
+    out = newton(Cubic(), np.array([3.0, 0.0]), 0.0, tolerance=1e-13)
+    assert out.converged
+    assert out.x[0] == pytest.approx(math.sqrt(3.0), rel=1e-13)
+    assert out.iterations <= 8
+
+
+@pytest.mark.parametrize("kwargs", [{"initial_step": 0.0}, {"max_lam_step": -1.0}, {"max_iterations": 0},
+                                    {"min_step": 1.0, "max_step": 0.5}])
+def test_bad_settings(kwargs):
+    with pytest.raises(ValueError):
+        ContinuationSettings(**kwargs)
