@@ -143,11 +143,13 @@ def bench_fold(ring, repeats: int) -> tuple[dict, object]:
     t = time.perf_counter()
     result = fold(ring)  # in-process warm-up (loads the compiled kernels)
     first = time.perf_counter() - t
-    walls, inner = [], []
+    walls, inner, cpu = [], [], []
     for _ in range(repeats):
+        c = time.process_time()
         t = time.perf_counter()
         result = fold(ring)
         walls.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         inner.append(result.wall_seconds)
     # breakdown: the same continuation as fold(), with a counting wrapper
     st = Stiffness(Section(), Material())
@@ -165,6 +167,7 @@ def bench_fold(ring, repeats: int) -> tuple[dict, object]:
         "first_call_in_process_s": first,
         "fold_call_s": _stats(walls),
         "wall_seconds": _stats(inner),
+        "fold_call_cpu_s": _stats(cpu),
         "status": result.status.value,
         "path_points": len(result.path),
         "special_points": len(result.special_points),
@@ -180,14 +183,17 @@ def bench_fold(ring, repeats: int) -> tuple[dict, object]:
 # (c) baseline
 # --------------------------------------------------------------------------------------
 def bench_baseline(ring, repeats: int, fd_too: bool) -> tuple[dict, object]:
-    walls, res = [], None
+    walls, cpu, res = [], [], None
     for _ in range(repeats):
+        c = time.process_time()
         t = time.perf_counter()
         res = solve_baseline(ring)
         walls.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
     out = {
         "jacobian": "analytic fun_jac and bc_jac",
         "call_s": _stats(walls),
+        "call_cpu_s": _stats(cpu),
         "completed": res.completed,
         "failed_at": res.failed_at,
         "message": res.message,
@@ -337,6 +343,7 @@ def main(argv=None) -> int:
 
     f, bl = fb["fold_call_s"], bb["call_s"]
     ratio = {"median": bl["median"] / f["median"], "min": bl["min"] / f["min"]}
+    ratio_cpu = {k: bb["call_cpu_s"][k] / fb["fold_call_cpu_s"][k] for k in ("min", "median")}
 
     print()
     print(f"{'quantity':58s} {'min ms':>9s} {'med ms':>9s}")
@@ -344,6 +351,7 @@ def main(argv=None) -> int:
     wc = warm["cached"]
     print(f"{'(a) fresh process, numba cache present: import ringfold':58s} {_ms(wc['import_s'])}")
     print(f"{'    first fold() (loads cached kernels)':58s} {_ms(wc['first_fold_s'])}")
+    print(f"{'    its result.wall_seconds (kernels load off the clock)':58s} {_ms(wc['first_wall_seconds'])}")
     print(f"{'    second fold() in that process':58s} {_ms(wc['second_fold_s'])}")
     print(f"{'    whole process (interpreter start to exit)':58s} {_ms(wc['process_s'])}")
     if "cold" in warm:
@@ -351,9 +359,11 @@ def main(argv=None) -> int:
         print(f"{'    empty numba cache: first fold() (compiles; 1 run)':58s} {1e3 * c['first_fold_s']:9.0f}")
     print(f"{'(b) ringfold fold(), whole call (' + str(f['n']) + ' runs)':58s} {_ms(f)}")
     print(f"{'    result.wall_seconds':58s} {_ms(fb['wall_seconds'])}")
+    print(f"{'    CPU time of the call (process_time)':58s} {_ms(fb['fold_call_cpu_s'])}")
     print(f"{'    continuation alone (' + str(fb['evaluations']) + ' evaluate calls)':58s} {_ms(fb['continuation_s'])}")
     print(f"{'    of which in evaluate (fastest run)':58s} {1e3 * fb['evaluate_total_s']:9.2f}")
     print(f"{'(c) baseline solve_bvp, analytic fun_jac (' + str(bl['n']) + ' runs)':58s} {_ms(bl)}")
+    print(f"{'    CPU time of the call (process_time)':58s} {_ms(bb['call_cpu_s'])}")
     if "fd_jacobian" in bb:
         print(f"{'    baseline with solve_bvp finite-difference Jacobians (1 run)':58s} "
               f"{1e3 * bb['fd_jacobian']['call_s']:9.0f}")
@@ -364,7 +374,8 @@ def main(argv=None) -> int:
     print(f"{'    numpy FD Jacobian, columns in one vectorized call':58s} {_ms(ev['fd_jacobian_batched_s'])}")
     print("-" * 78)
     print(f"speed-up baseline / ringfold fold: {ratio['median']:.0f}x (medians), {ratio['min']:.0f}x (minima); "
-          f"target >= {TARGET_SPEEDUP:.0f}x: {'met' if ratio['median'] >= TARGET_SPEEDUP else 'NOT met'}")
+          f"target >= {TARGET_SPEEDUP:.0f}x: {'met' if ratio['median'] >= TARGET_SPEEDUP else 'NOT met'}; "
+          f"CPU-time ratio {ratio_cpu['median']:.0f}x")
     print(f"ringfold fold median {1e3 * f['median']:.1f} ms (min {1e3 * f['min']:.1f}); "
           f"target <= {1e3 * TARGET_FOLD_SECONDS:.0f} ms: "
           f"{'met' if f['median'] <= TARGET_FOLD_SECONDS else ('met by the minimum only' if f['min'] <= TARGET_FOLD_SECONDS else 'NOT met')}")
@@ -393,7 +404,7 @@ def main(argv=None) -> int:
 
     if args.json:
         data = {"meta": meta, "warmup": warm, "fold": fb, "baseline": bb, "evaluate": ev, "agreement": ag,
-                "ratio_baseline_over_fold": ratio, "ratio_fd_over_evaluate": e_ratio,
+                "ratio_baseline_over_fold": ratio, "ratio_baseline_over_fold_cpu": ratio_cpu,"ratio_fd_over_evaluate": e_ratio,
                 "ratio_fd_batched_over_evaluate": e_ratio_b,
                 "targets": {"fold_seconds": TARGET_FOLD_SECONDS, "speedup": TARGET_SPEEDUP}}
         Path(args.json).write_text(json.dumps(data, indent=2))
