@@ -258,9 +258,7 @@ def bench_evaluate(ring, fold_result, quick: bool) -> dict:
 
 def _segment_starts(fold_result, index: int) -> np.ndarray:
     """Shooting unknowns ``X`` (13 m) of path point ``index`` from the stored node states."""
-    seg = fold_result.node_segment
-    first = [int(np.flatnonzero(seg == j)[0]) for j in range(int(seg.max()) + 1)]
-    return fold_result.quarter_states[index][first, :13].reshape(-1).copy()
+    return np.asarray(fold_result.model_data["unknowns"][index]).copy()
 
 
 # --------------------------------------------------------------------------------------

@@ -41,7 +41,7 @@ def check_path_invariants(result, *, residual_tol=1e-9, quaternion_tol=1e-6):
     assert p.theta[0] == 0.0
     assert np.all(np.diff(p.arclength) > 0)
     assert np.max(p.residual_norm) <= residual_tol
-    assert np.max(p.quaternion_norm_error) <= quaternion_tol
+    assert np.max(p.frame_error) <= quaternion_tol
     for sp in result.special_points:
         lo, hi = p.arclength[sp.index], p.arclength[sp.index + 1]
         assert lo <= sp.s <= hi

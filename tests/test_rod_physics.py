@@ -40,11 +40,18 @@ def test_force_free_folded_energy(folded, sides, c):
     assert s.energy_at_pi == pytest.approx(8 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar, rel=1e-4)
     assert abs(s.moment_at_end) < 1e-8
     # force-free folded state: k1 - k1_0 = +-4 pi R0 / L_ring everywhere, k2 = k3 = 0
-    y = result.quarter_states[-1]
+    y = result.model_data["quarter_states"][-1]
     offset = 4 * math.pi / result.ring_length_bar
-    k10 = np.array([seg.curvature * result.ring.R0 for seg in result.ring.quarter_segments()])[result.node_segment]
+    k10 = np.array([seg.curvature * result.ring.R0 for seg in result.ring.quarter_segments()])
+    k10 = k10[result.model_data["quarter_node_segment"]]
     assert np.abs(np.abs(y[:, 3] - k10) - offset).max() < 1e-4 * offset
     assert np.abs(y[:, 4:6]).max() < 1e-4
+    # the same in the full-ring curvatures away from joints
+    for kind in {seg.kind for seg in result.ring.segments}:
+        mask = result.nodes_of_kind(kind)
+        k10_full = np.array([seg.curvature * result.ring.R0 for seg in result.ring.segments])[result.node_segment]
+        dk = np.abs(result.curvature_bar[-1][mask, 0] - k10_full[mask])
+        assert np.abs(dk - offset).max() < 1e-4 * offset
 
 
 @pytest.mark.parametrize("sides, c", [(6, 0.0), (6, -1.8), (8, 2.0), (None, 0.0)])
@@ -114,8 +121,13 @@ def test_deployed_state_is_the_geometry(folded):
     # chord error of the dense outline ~ h^2 / (8 rc) = 1e-9 R0; RK4 positions ~1e-8 R0
     assert np.abs(conf.points[:, 0]).max() < 1e-12
     assert d.max() < 1e-7 * ring.R0
-    k10 = np.array([seg.curvature * ring.R0 for seg in ring.quarter_segments()])
-    assert np.allclose(result.quarter_states[0][:, 3], k10[result.node_segment], atol=1e-10)
+    k10 = np.array([seg.curvature * ring.R0 for seg in ring.segments])
+    inside = np.zeros(len(result.node_s), bool)
+    for kind in {seg.kind for seg in ring.segments}:
+        inside |= result.nodes_of_kind(kind)
+    assert inside.sum() > 0.8 * len(inside)
+    assert np.allclose(result.curvature_bar[0][inside, 0], k10[result.node_segment][inside], atol=1e-10)
+    assert np.allclose(result.curvature_bar[0][:, 1:], 0.0, atol=1e-10)
 
 
 def test_full_ring_reconstruction_is_consistent(folded):

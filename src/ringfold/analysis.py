@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import shape
-from .fold import FoldResult
+from .results import FoldResult
 from .geometry import PolygonRing, SegmentKind, admissible_curvature_range
 
 __all__ = [
@@ -113,7 +113,7 @@ class FoldSummary:
     admissible_curvature: tuple[float, float] | None
     path_points: int
     max_residual: float
-    max_quaternion_norm_error: float
+    max_frame_error: float
     alpha: float
     beta: float
     extra: dict = field(default_factory=dict)
@@ -246,12 +246,11 @@ def unloaded_equilibria(result: FoldResult) -> list[Equilibrium]:
 
 
 def _side_curvature_ratio(result: FoldResult, index: int) -> float:
-    kinds = result.segment_kinds
-    sides = [j for j, k in enumerate(kinds) if k is SegmentKind.SIDE]
-    if not sides:
+    """Largest ``|k1|`` on the sides (joints excluded) over ``4 pi R0 / L_ring``."""
+    mask = result.nodes_of_kind(SegmentKind.SIDE)
+    if not mask.any():
         return math.nan
-    mask = np.isin(result.node_segment, sides)
-    k1 = result.quarter_states[index][mask, 3]
+    k1 = result.curvature_bar[index][mask, 0]
     offset = 4.0 * math.pi / result.ring_length_bar
     return float(np.max(np.abs(k1)) / offset)
 
@@ -319,7 +318,7 @@ def summarize(result: FoldResult) -> FoldSummary:
         admissible_curvature=admissible,
         path_points=len(p),
         max_residual=float(np.max(p.residual_norm)) if len(p) else math.nan,
-        max_quaternion_norm_error=float(np.max(p.quaternion_norm_error)) if len(p) else math.nan,
+        max_frame_error=float(np.max(p.frame_error)) if len(p) else math.nan,
         alpha=result.stiffness.alpha,
         beta=result.stiffness.beta,
         extra={

@@ -91,7 +91,7 @@ def _format_summary(summary, out_dir: Path | None, files: dict) -> str:
         f"  status            {s.status} ({s.message})",
         f"  model             Kirchhoff rod, symmetric quarter ring (alpha = {s.alpha:.4f}, beta = {s.beta:.3f})",
         f"  path              {s.path_points} points, max residual {s.max_residual:.1e}, "
-        f"max | |q| - 1 | {s.max_quaternion_norm_error:.1e}",
+        f"max frame error {s.max_frame_error:.1e}",
         f"  snapping point    M_bar = {s.peak_moment:.4f} at theta = {s.theta_at_peak:.4f} rad "
         f"({math.degrees(s.theta_at_peak):.1f} deg)",
         f"  energy at pi      U_bar = {s.energy_at_pi:.5f} (force-free folded state: {s.energy_at_pi_force_free:.5f})",

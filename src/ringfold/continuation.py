@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
-import scipy.linalg
 
 __all__ = [
     "Branch",
@@ -238,7 +237,7 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -
         previous = rn_all
         try:
             if border is None:
-                dx = scipy.linalg.solve(ev.jac_x, -r, check_finite=False)
+                dx = np.linalg.solve(ev.jac_x, -r)
                 x = x + dx
             else:
                 n = x.size
@@ -250,7 +249,7 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -
                 rhs = np.empty(n + 1)
                 rhs[:n] = -r
                 rhs[n] = -g
-                d = scipy.linalg.solve(A, rhs, check_finite=False)
+                d = np.linalg.solve(A, rhs)
                 x = x + d[:n]
                 lam = lam + float(d[n])
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -258,28 +257,32 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None) -> tuple[np.ndarray, float]:
-    """Unit null vector of ``[R_x R_lam]``, oriented like ``previous`` (or with ``dlam > 0``)."""
+def _tangent_and_det_sign(ev: Evaluation, previous: tuple[np.ndarray, float] | None):
+    """Unit null vector of ``[R_x R_lam]`` (oriented like ``previous``, else ``dlam > 0``)
+    and the sign of ``det(R_x)``.
+
+    The tangent solves the bordered system ``[R_x R_lam; b^T] t = (0, 1)`` with ``b`` the
+    previous tangent (or ``e_lam`` at the start), which stays regular at simple folds.
+    """
     n = ev.jac_x.shape[0]
     A = np.empty((n + 1, n + 1))
     A[:n, :n] = ev.jac_x
     A[:n, n] = ev.jac_lam
+    A[n, :] = 0.0
     if previous is None:
-        A[n, :] = 0.0
         A[n, n] = 1.0
     else:
         A[n, :n] = previous[0]
         A[n, n] = previous[1]
     rhs = np.zeros(n + 1)
     rhs[n] = 1.0
-    t = scipy.linalg.solve(A, rhs, check_finite=False)
+    t = np.linalg.solve(A, rhs)
     t /= np.linalg.norm(t)
-    return t[:n], float(t[n])
-
-
-def _det_sign(jac_x: np.ndarray) -> int:
-    sign, _ = np.linalg.slogdet(jac_x)
-    return int(np.sign(sign))
+    tx, tl = t[:-1], float(t[-1])
+    if previous is None and tl < 0.0:
+        tx, tl = -tx, -tl
+    sign, _ = np.linalg.slogdet(ev.jac_x)
+    return (tx, tl), int(np.sign(sign))
 
 
 def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,
@@ -329,7 +332,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             special_points=special, status=status, message=message, evaluations=counter[0],
         )
 
-    def record(out: _NewtonOutcome, s: float, tangent: tuple[np.ndarray, float]):
+    def record(out: _NewtonOutcome, s: float, tangent: tuple[np.ndarray, float], det_sign: int):
         ev = out.evaluation
         tx, tl = tangent
         cols["lam"].append(out.lam)
@@ -346,7 +349,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         else:
             cols["obs"].append(None)
             cols["obs_ds"].append(None)
-        cols["det"].append(_det_sign(ev.jac_x))
+        cols["det"].append(det_sign)
         cols["it"].append(out.iterations)
         cols["res"].append(out.residual_norm)
         if progress is not None and lam_end != lam0:
@@ -355,10 +358,10 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
     start = _correct(problem, x0, lam0, None, settings.tolerance, 2 * settings.max_iterations, counter)
     if not start.converged:
         return finish(Status.START_FAILED, f"start point at {parameter_name} = {lam0} did not converge: {start.reason}")
-    tangent = _tangent(start.evaluation, None)
+    tangent, det = _tangent_and_det_sign(start.evaluation, None)
     if direction < 0:
         tangent = (-tangent[0], -tangent[1])
-    record(start, 0.0, tangent)
+    record(start, 0.0, tangent, det)
     x, lam, s = start.x, start.lam, 0.0
     ds = settings.initial_step
 
@@ -373,7 +376,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations, counter)
             reason = out.reason
             if out.converged:
-                new_tangent = _tangent(out.evaluation, tangent)
+                new_tangent, new_det = _tangent_and_det_sign(out.evaluation, tangent)
                 angle = math.acos(min(1.0, max(-1.0, float(new_tangent[0] @ tx + new_tangent[1] * tl))))
                 if angle <= 2.0 * settings.max_tangent_angle:
                     break
@@ -390,18 +393,18 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter)
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
-            end_tangent = _tangent(end.evaluation, tangent)
+            end_tangent, end_det = _tangent_and_det_sign(end.evaluation, tangent)
             s_end = s + f * ds
-            _detect(cols, special, end_tangent, end.evaluation, s_end, end.lam)
-            record(end, s_end, end_tangent)
+            _detect(cols, special, end_tangent, end_det, s_end, end.lam)
+            record(end, s_end, end_tangent, end_det)
             return finish(Status.COMPLETED, f"reached {parameter_name} = {lam_end:.6g}")
         if (out.lam - lam0) * direction < 0.0:
-            _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
-            record(out, s + ds, new_tangent)
+            _detect(cols, special, new_tangent, new_det, s + ds, out.lam)
+            record(out, s + ds, new_tangent, new_det)
             return finish(Status.TURNED_BACK, f"the branch turned back past the start {parameter_name} = {lam0}")
-        _detect(cols, special, new_tangent, out.evaluation, s + ds, out.lam)
+        _detect(cols, special, new_tangent, new_det, s + ds, out.lam)
         s += ds
-        record(out, s, new_tangent)
+        record(out, s, new_tangent, new_det)
         x, lam, tangent = out.x, out.lam, new_tangent
         # step control: Newton effort and tangent turning
         factor = (settings.target_iterations / max(out.iterations, 1)) ** 0.5
@@ -411,13 +414,13 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
     return finish(Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at {parameter_name} = {lam:.6g}")
 
 
-def _detect(cols, special, tangent, ev, s_new, lam_new):
+def _detect(cols, special, tangent, det_new, s_new, lam_new):
     """Record turning and branch points between the last recorded point and the new one."""
     if not cols["lam"]:
         return
     i = len(cols["lam"]) - 1
     tl_old, tl_new = cols["tl"][i], tangent[1]
-    det_old, det_new = cols["det"][i], _det_sign(ev.jac_x)
+    det_old = cols["det"][i]
     s_old, lam_old = cols["s"][i], cols["lam"][i]
     h = s_new - s_old
     if tl_old * tl_new < 0.0:

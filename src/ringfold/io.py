@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import FoldSummary
-from .fold import FoldResult
+from .results import FoldResult
 
 __all__ = ["summary_to_json", "write_curves_csv", "write_summary_json"]
 

@@ -166,6 +166,11 @@ class QuarterRodProblem:
         return np.concatenate(s_nodes), np.concatenate(seg_idx)
 
     @property
+    def node_count(self) -> int:
+        """Number of rows of :meth:`states`."""
+        return int(np.sum(self.nsteps + 1))
+
+    @property
     def side_segments(self) -> np.ndarray:
         """Indices of the quarter's segments that are polygon sides."""
         return np.array([j for j, k in enumerate(self.kinds) if k is SegmentKind.SIDE], dtype=int)
