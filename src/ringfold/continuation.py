@@ -1,7 +1,7 @@
 """Pseudo-arclength continuation of ``R(x, lam) = 0`` (physics-free).
 
 Contract: given a problem that evaluates the residual ``R`` (``n`` values), its Jacobians
-``dR/dx`` (``n x n``, dense) and ``dR/dlam`` (``n``) and optionally a few scalar
+``dR/dx`` (``n x n``, a dense array or a scipy sparse matrix) and ``dR/dlam`` (``n``) and optionally a few scalar
 *observables* with their gradients, follow the solution curve from a converged start
 point until ``lam`` reaches ``lam_end``, with adaptive steps. Along the way record, per
 accepted point: ``lam``, ``x``, the unit tangent, arclength, the observables and their
@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
 
 __all__ = [
     "Branch",
@@ -203,6 +205,59 @@ class _NewtonOutcome(NamedTuple):
     reason: str
 
 
+def _is_sparse(J) -> bool:
+    return scipy.sparse.issparse(J)
+
+
+def _solve(J, rhs: np.ndarray) -> np.ndarray:
+    if _is_sparse(J):
+        return scipy.sparse.linalg.splu(J.tocsc()).solve(rhs)
+    return np.linalg.solve(J, rhs)
+
+
+def _bordered(J, jl: np.ndarray, bx: np.ndarray, bl: float):
+    """``[[J, jl], [bx^T, bl]]`` as a dense array or a sparse CSC matrix."""
+    if _is_sparse(J):
+        return scipy.sparse.bmat([[J, scipy.sparse.csc_matrix(jl[:, None])],
+                                  [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
+    n = J.shape[0]
+    A = np.empty((n + 1, n + 1))
+    A[:n, :n] = J
+    A[:n, n] = jl
+    A[n, :n] = bx
+    A[n, n] = bl
+    return A
+
+
+def _permutation_parity(perm: np.ndarray) -> int:
+    """+1 for an even permutation, -1 for an odd one."""
+    seen = np.zeros(len(perm), dtype=bool)
+    parity = 1
+    for i in range(len(perm)):
+        if not seen[i]:
+            j, length = i, 0
+            while not seen[j]:
+                seen[j] = True
+                j = perm[j]
+                length += 1
+            if length % 2 == 0:
+                parity = -parity
+    return parity
+
+
+def det_sign(J) -> int:
+    """Sign of ``det(J)`` for a dense or sparse square matrix (0 if singular)."""
+    if _is_sparse(J):
+        try:
+            lu = scipy.sparse.linalg.splu(J.tocsc())
+        except RuntimeError:  # exactly singular
+            return 0
+        d = lu.U.diagonal()
+        return int(np.prod(np.sign(d))) * _permutation_parity(lu.perm_r) * _permutation_parity(lu.perm_c)
+    sign, _ = np.linalg.slogdet(J)
+    return int(np.sign(sign))
+
+
 def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,
            max_iterations: int = 20) -> _NewtonOutcome:
     """Newton's method on ``R(x, lam) = 0`` at fixed ``lam``."""
@@ -237,22 +292,18 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -
         previous = rn_all
         try:
             if border is None:
-                dx = np.linalg.solve(ev.jac_x, -r)
-                x = x + dx
+                x = x + _solve(ev.jac_x, -r)
             else:
                 n = x.size
-                A = np.empty((n + 1, n + 1))
-                A[:n, :n] = ev.jac_x
-                A[:n, n] = ev.jac_lam
-                A[n, :n] = tx
-                A[n, n] = tl
                 rhs = np.empty(n + 1)
                 rhs[:n] = -r
                 rhs[n] = -g
-                d = np.linalg.solve(A, rhs)
+                d = _solve(_bordered(ev.jac_x, ev.jac_lam, tx, tl), rhs)
                 x = x + d[:n]
                 lam = lam + float(d[n])
-        except (np.linalg.LinAlgError, ValueError) as exc:
+            if not np.all(np.isfinite(x)):
+                raise ValueError("non-finite Newton update")
+        except (np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
             return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"singular Newton system ({exc})")
     raise AssertionError("unreachable")  # pragma: no cover
 
@@ -265,24 +316,18 @@ def _tangent_and_det_sign(ev: Evaluation, previous: tuple[np.ndarray, float] | N
     previous tangent (or ``e_lam`` at the start), which stays regular at simple folds.
     """
     n = ev.jac_x.shape[0]
-    A = np.empty((n + 1, n + 1))
-    A[:n, :n] = ev.jac_x
-    A[:n, n] = ev.jac_lam
-    A[n, :] = 0.0
     if previous is None:
-        A[n, n] = 1.0
+        bx, bl = np.zeros(n), 1.0
     else:
-        A[n, :n] = previous[0]
-        A[n, n] = previous[1]
+        bx, bl = previous
     rhs = np.zeros(n + 1)
     rhs[n] = 1.0
-    t = np.linalg.solve(A, rhs)
+    t = _solve(_bordered(ev.jac_x, ev.jac_lam, bx, bl), rhs)
     t /= np.linalg.norm(t)
     tx, tl = t[:-1], float(t[-1])
     if previous is None and tl < 0.0:
         tx, tl = -tx, -tl
-    sign, _ = np.linalg.slogdet(ev.jac_x)
-    return (tx, tl), int(np.sign(sign))
+    return (tx, tl), det_sign(ev.jac_x)
 
 
 def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,

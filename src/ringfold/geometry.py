@@ -27,7 +27,10 @@ from functools import cached_property
 import numpy as np
 
 __all__ = [
+    "ArcChainRing",
     "CircleRing",
+    "CoiledPolygonRing",
+    "LoadingPoint",
     "CurvatureOutOfRange",
     "PolygonRing",
     "Ring",
@@ -35,6 +38,7 @@ __all__ = [
     "SegmentKind",
     "SizeConvention",
     "admissible_curvature_range",
+    "eight_ring",
 ]
 
 
@@ -90,6 +94,24 @@ class Segment:
     def turning(self) -> float:
         """Tangent turning angle ``curvature * length`` in rad."""
         return self.curvature * self.length
+
+
+@dataclass(frozen=True)
+class LoadingPoint:
+    """A loading point: arc length ``s`` (m from the chain start) and rotation sense.
+
+    The material frame there is turned about its own tangent by ``sense * theta``
+    (``sense = -1`` reproduces the SPEC 3 loading quaternion at corner ``A``).
+    """
+
+    s: float
+    sense: int
+
+    def __post_init__(self) -> None:
+        if self.sense not in (-1, 1):
+            raise ValueError(f"loading sense must be +1 or -1, got {self.sense!r}")
+        if not math.isfinite(self.s) or self.s < 0:
+            raise ValueError(f"loading point arc length must be >= 0, got {self.s!r}")
 
 
 def _split_segments(segments: tuple[Segment, ...], s_start: float, s_end: float) -> tuple[Segment, ...]:
@@ -211,6 +233,32 @@ class Ring:
         """Area enclosed by the deployed centreline in m^2 (exact for the arc chain)."""
         return abs(self._signed_area())
 
+    def positions(self, s) -> np.ndarray:
+        """Deployed positions (m), shape (n, 3), at arc lengths ``s`` (m, modulo ``L_ring``).
+
+        Exact on the arcs; multi-layer rings add their out-of-plane layer offset along
+        ``E1`` (:meth:`out_of_plane`).
+        """
+        s = np.mod(np.atleast_1d(np.asarray(s, dtype=float)), self.length)
+        joints, headings = self._joints
+        lengths = np.array([seg.length for seg in self.segments])
+        kappa = np.array([seg.curvature for seg in self.segments])
+        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        idx = np.minimum(np.searchsorted(starts, s, side="right") - 1, len(lengths) - 1)
+        sl = s - starts[idx]
+        k = kappa[idx]
+        dphi = k * sl
+        small = np.abs(dphi) < 1e-8
+        safe_k = np.where(small, 1.0, k)
+        step = np.where(small, sl * (1.0 + 0.5j * dphi - dphi * dphi / 6.0),
+                        (np.exp(1j * dphi) - 1.0) / (1j * safe_k))
+        p = joints[idx] + np.exp(1j * headings[idx]) * step + self._placement
+        return np.stack([self.out_of_plane(s), p.real, p.imag], axis=1)
+
+    def out_of_plane(self, s) -> np.ndarray:
+        """Deployed offset along ``E1`` (m) at arc lengths ``s``; zero for flat rings."""
+        return np.zeros_like(np.asarray(s, dtype=float))
+
     def centreline(self, spacing: float | None = None, *, max_turning: float = math.radians(3.0)):
         """Sample the deployed centreline.
 
@@ -226,7 +274,7 @@ class Ring:
         s : (n,) ndarray
             Arc length from corner ``A`` in m (the closing point ``s = L_ring`` excluded).
         points : (n, 3) ndarray
-            Positions in m (``x = 0``: the ring lies in the ``E2-E3`` plane).
+            Positions in m (the ring lies in the ``E2-E3`` plane, plus any layer offset).
         curvature : (n,) ndarray
             Natural curvature ``k1_0`` in 1/m of the segment each sample starts
             (samples at a joint belong to the segment that starts there).
@@ -235,23 +283,34 @@ class Ring:
             spacing = self.R0 / 50.0
         if spacing <= 0:
             raise ValueError(f"spacing must be positive, got {spacing}")
-        joints, headings = self._joints
-        offset = self._placement
-        s_all, pts, kap = [], [], []
+        s_all, kap = [], []
         s0 = 0.0
-        for seg, p0, h0 in zip(self.segments, joints[:-1], headings[:-1]):
+        for seg in self.segments:
             if seg.length == 0.0:
                 continue
             n = max(1, math.ceil(seg.length / spacing), math.ceil(abs(seg.turning) / max_turning))
-            local = np.arange(n) * (seg.length / n)
-            for sl in local:
-                p, _ = _advance(p0, h0, seg.curvature, sl)
-                p = p + offset
-                s_all.append(s0 + sl)
-                pts.append((0.0, p.real, p.imag))
-                kap.append(seg.curvature)
+            s_all.append(s0 + np.arange(n) * (seg.length / n))
+            kap.append(np.full(n, seg.curvature))
             s0 += seg.length
-        return np.array(s_all), np.array(pts), np.array(kap)
+        s_all = np.concatenate(s_all)
+        return s_all, self.positions(s_all), np.concatenate(kap)
+
+    @property
+    def layers(self) -> int:
+        """How many times the rod runs around (1 for single-layer rings)."""
+        return 1
+
+    @property
+    def loading_points(self) -> tuple["LoadingPoint", ...]:
+        """Where and in which sense the bending angle is applied (SPEC 2).
+
+        Single-layer rings with two mirror symmetries: the opposite corners ``A``
+        (``s = 0``) and ``B`` (``s = L/2``), turning the same way about their own,
+        antiparallel tangents (sense ``-1`` with the SPEC 3 quaternion).
+        """
+        if self.has_double_mirror_symmetry:
+            return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * self.length, -1))
+        raise ValueError(f"{self.description}: no default loading points; give them explicitly")
 
     def natural_curvature(self, s) -> np.ndarray:
         """Natural curvature ``k1_0`` (1/m) at arc lengths ``s`` (m, taken modulo ``L_ring``).
@@ -473,3 +532,228 @@ class CircleRing(Ring):
     @cached_property
     def segments(self) -> tuple[Segment, ...]:
         return (Segment(2.0 * math.pi * self.R0, 1.0 / self.R0, SegmentKind.ARC),)
+
+
+@dataclass(frozen=True)
+class CoiledPolygonRing(Ring):
+    """A multi-layer (coiled) polygon: one continuous rod running ``layers`` times round.
+
+    Physically a single ring cut, coiled into ``layers`` loops and joined again (a
+    double-layer square is a cut octagon coiled twice). The in-plane shape of every layer
+    is the :class:`PolygonRing` with the same parameters (same size conventions and cusp
+    limits); the layers are separated out of plane by a smooth offset along ``E1``,
+    ``layer_offset * (layers - 1) / 2 * (1 - cos(2 pi s / L_ring))`` (for two layers: the
+    layers are ``layer_offset`` apart at the loading corner and pass each other, nearly
+    parallel, at the opposite corner). The deployed, stress-free shape includes that offset.
+
+    Parameters
+    ----------
+    sides, curvature, R0, corner_radius, size
+        As for :class:`PolygonRing`.
+    layers
+        Number of layers ``k >= 1``.
+    layer_offset
+        Out-of-plane separation in m (default 2 mm, about the strip height).
+    """
+
+    sides: int = 4
+    layers: int = 2
+    curvature: float = 0.0
+    R0: float = 0.2
+    corner_radius: float = 5e-3
+    size: SizeConvention = SizeConvention.SOURCE
+    layer_offset: float = 2e-3
+
+    def __post_init__(self) -> None:
+        if isinstance(self.layers, bool) or not isinstance(self.layers, (int, np.integer)) or self.layers < 1:
+            raise ValueError(f"layers must be an integer >= 1, got {self.layers!r}")
+        base = PolygonRing(self.sides, self.curvature, self.R0, self.corner_radius, self.size)
+        object.__setattr__(self, "sides", base.sides)
+        object.__setattr__(self, "curvature", base.curvature)
+        object.__setattr__(self, "R0", base.R0)
+        object.__setattr__(self, "corner_radius", base.corner_radius)
+        object.__setattr__(self, "size", base.size)
+        g = float(self.layer_offset)
+        if not math.isfinite(g) or g < 0 or g > base.R0:
+            raise ValueError(f"layer_offset {self.layer_offset!r} m is outside the allowed range [0, R0]")
+        object.__setattr__(self, "layer_offset", g)
+        object.__setattr__(self, "layers", int(self.layers))
+
+    @cached_property
+    def base(self) -> PolygonRing:
+        """The single-layer polygon every layer follows."""
+        return PolygonRing(self.sides, self.curvature, self.R0, self.corner_radius, self.size)
+
+    @property
+    def description(self) -> str:
+        return (f"{self.layers}-layer {self.sides}-gon ring, c = {self.curvature:g}, "
+                f"rc/R0 = {self.corner_radius / self.R0:.4g}, size {self.size.value}")
+
+    @cached_property
+    def segments(self) -> tuple[Segment, ...]:
+        return self.base.segments * self.layers
+
+    def _centre(self) -> complex:
+        return self.base._centre()
+
+    @cached_property
+    def area(self) -> float:
+        """Area enclosed by one layer (m^2): the deployed footprint."""
+        return self.base.area
+
+    def out_of_plane(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        amplitude = 0.5 * self.layer_offset * (self.layers - 1)
+        return amplitude * (1.0 - np.cos(2.0 * math.pi * s / self.length))
+
+    @property
+    def loading_points(self) -> tuple[LoadingPoint, ...]:
+        """Single layer: ``A`` and ``B``. Two layers: corner ``A`` of both layers (SPEC 2),
+        which coincide with the same tangent and turn in opposite senses."""
+        if self.layers == 1:
+            return self.base.loading_points
+        if self.layers == 2:
+            return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * self.length, 1))
+        raise ValueError(f"no default loading for {self.layers} layers; give the loading points explicitly")
+
+
+@dataclass(frozen=True)
+class ArcChainRing(Ring):
+    """A general ring: a closed chain of circular arcs and straight pieces.
+
+    Parameters
+    ----------
+    pieces
+        The chain, starting at the first loading point and running counterclockwise
+        (positive curvature turns left). Total turning must be ``2 pi`` times a nonzero
+        integer and the chain must close.
+    R0
+        Normalization length in m (results are reported in units of ``R0``).
+    loading
+        Loading points (arc length from the chain start in m, sense); default: the chain
+        start and the point half-way round, both with sense ``-1`` (needs ``symmetric``).
+    symmetric
+        Declares that the ring has two mirror axes through ``s = 0, L/2`` and
+        ``s = L/4, 3L/4`` (then the symmetric rod model applies).
+    name
+        For reports.
+
+    See :meth:`from_dict` for the file format.
+    """
+
+    pieces: tuple[Segment, ...] = ()
+    R0: float = 0.2
+    loading: tuple[LoadingPoint, ...] | None = None
+    symmetric: bool = False
+    name: str = "arc chain"
+
+    def __post_init__(self) -> None:
+        pieces = tuple(self.pieces)
+        if not pieces:
+            raise ValueError("an arc-chain ring needs at least one piece")
+        for k, p in enumerate(pieces):
+            if not (math.isfinite(p.length) and p.length > 0 and math.isfinite(p.curvature)):
+                raise ValueError(f"piece {k}: length must be positive and curvature finite, got {p}")
+        object.__setattr__(self, "pieces", pieces)
+        R0 = float(self.R0)
+        if not math.isfinite(R0) or R0 <= 0:
+            raise ValueError(f"R0 must be a positive length, got {self.R0!r}")
+        object.__setattr__(self, "R0", R0)
+        turning = sum(p.turning for p in pieces) / (2 * math.pi)
+        if abs(turning - round(turning)) > 1e-6 or round(turning) == 0:
+            raise ValueError(f"the chain's total turning is {turning:.6f} x 2 pi; a closed ring needs a "
+                             "nonzero integer multiple of 2 pi")
+        joints, _ = _turtle(pieces, 0j, math.pi)
+        gap = abs(joints[-1] - joints[0])
+        if gap > 1e-6 * sum(p.length for p in pieces):
+            raise ValueError(f"the chain does not close: its end is {gap:.4g} m from its start")
+        if self.loading is not None:
+            object.__setattr__(self, "loading", tuple(self.loading))
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        return self.pieces
+
+    @property
+    def description(self) -> str:
+        return f"{self.name} ({len(self.pieces)} pieces)"
+
+    @property
+    def has_double_mirror_symmetry(self) -> bool:
+        return bool(self.symmetric)
+
+    @property
+    def loading_points(self) -> tuple[LoadingPoint, ...]:
+        if self.loading is not None:
+            return self.loading
+        return super().loading_points
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ArcChainRing":
+        """Build from a mapping (e.g. a parsed JSON file); lengths in millimetres.
+
+        Format::
+
+            {"name": "my ring", "R0": 200,
+             "pieces": [{"arc": {"radius": 100, "angle": 270}},   # degrees, + = left
+                        {"line": {"length": 50}}, ...],
+             "loading": [{"at": 0.0, "sense": -1}, {"at": 0.5, "sense": -1}],  # fractions of L
+             "symmetric": false}
+        """
+        known = {"name", "R0", "pieces", "loading", "symmetric"}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown ring keys {sorted(unknown)}; allowed: {sorted(known)}")
+        mm = 1e-3
+        pieces = []
+        for k, item in enumerate(data.get("pieces", [])):
+            if not isinstance(item, dict) or len(item) != 1:
+                raise ValueError(f"piece {k}: expected one of {{'arc': ...}} or {{'line': ...}}, got {item!r}")
+            (kind, spec), = item.items()
+            if kind == "arc":
+                r, ang = float(spec["radius"]) * mm, math.radians(float(spec["angle"]))
+                if r <= 0 or ang == 0:
+                    raise ValueError(f"piece {k}: arc radius must be positive and angle nonzero, got {spec}")
+                pieces.append(Segment(r * abs(ang), math.copysign(1.0 / r, ang), SegmentKind.ARC))
+            elif kind == "line":
+                pieces.append(Segment(float(spec["length"]) * mm, 0.0, SegmentKind.SIDE))
+            else:
+                raise ValueError(f"piece {k}: unknown kind {kind!r}; allowed: 'arc', 'line'")
+        total = sum(p.length for p in pieces)
+        loading = None
+        if "loading" in data:
+            loading = tuple(LoadingPoint(float(p["at"]) * total, int(p["sense"])) for p in data["loading"])
+        return cls(tuple(pieces), float(data.get("R0", 200.0)) * mm, loading, bool(data.get("symmetric", False)),
+                   str(data.get("name", "arc chain")))
+
+    @classmethod
+    def from_file(cls, path) -> "ArcChainRing":
+        """Read :meth:`from_dict`'s format from a JSON file."""
+        import json
+        from pathlib import Path
+
+        return cls.from_dict(json.loads(Path(path).read_text()))
+
+
+def eight_ring(R0: float = 0.2, waist_ratio: float = 0.2) -> ArcChainRing:
+    """The "8"-shaped ring that folds into one straight-line loop (SPEC 6).
+
+    Two circular lobes of radius ``r = R0 / 2`` (the "sides") joined by two concave waist
+    arcs of radius ``waist_ratio * r`` (the "corners"), tangent-continuous, with two mirror
+    axes; the loading points are the middles of the waists. The waist angle
+    ``phi_w = pi r / (r + r_w)`` makes the ring length ``L = 4 pi r``, so that the
+    force-free folded state of SPEC 6 (curvature shifted by ``4 pi / L = 1 / r``)
+    straightens the lobes exactly when the ring turns inside out: the lobes become two
+    straight lines joined by the waists, now hairpins - one straight-line loop.
+    """
+    if not (0 < waist_ratio <= 4):
+        raise ValueError(f"waist_ratio {waist_ratio!r} is outside the allowed range (0, 4]")
+    r = 0.5 * R0
+    rw = waist_ratio * r
+    phi_w = math.pi * r / (r + rw)
+    phi_l = math.pi + phi_w
+    half_waist = Segment(0.5 * phi_w * rw, -1.0 / rw, SegmentKind.CORNER)
+    waist = Segment(phi_w * rw, -1.0 / rw, SegmentKind.CORNER)
+    lobe = Segment(phi_l * r, 1.0 / r, SegmentKind.SIDE)
+    return ArcChainRing((half_waist, lobe, waist, lobe, half_waist), R0, None, True,
+                        f"8-shaped ring (waist ratio {waist_ratio:g})")
