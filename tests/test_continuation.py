@@ -53,9 +53,8 @@ def test_steps_resolve_the_parameter():
     x0 = _start_x(-4.0)
     settings = ContinuationSettings(max_lam_step=0.02)
     br = continue_branch(Cubic(), np.array([x0, x0 / 2]), -4.0, 4.0, settings)
-    # the limit applies to the predictor; the corrector may move lam a little further
-    # where the branch curves (near the folds): allow 10 %
-    assert np.max(np.abs(np.diff(br.lam))) <= 0.02 * 1.1
+    # the limit applies to the predictor; the corrector may move lam up to 20 % further
+    assert np.max(np.abs(np.diff(br.lam))) <= 0.02 * 1.2
     assert np.median(np.abs(np.diff(br.lam))) == pytest.approx(0.02, rel=1e-3)
 
 

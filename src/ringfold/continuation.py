@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
+import numba
 import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
@@ -109,12 +110,17 @@ class ContinuationSettings:
     initial_step, min_step, max_step
         Arclength step bounds.
     max_lam_step
-        Largest predicted change of ``lam`` per step (resolution of the recorded curves;
-        the corrector may move a little further where the branch curves).
+        Largest predicted change of ``lam`` per step (resolution of the recorded curves);
+        steps whose corrector moves ``lam`` by more than 1.2 times this are retried
+        smaller.
     max_tangent_angle
         Largest angle (rad) between successive tangents; bigger turns shrink the step.
     tolerance
-        Newton stops when ``max |R| <= tolerance``.
+        Newton stops when ``max |R| <= tolerance`` ...
+    step_tolerance
+        ... or when a Newton update is below this in max norm (quadratic convergence
+        makes the solution accurate far beyond it; this also stops iterating on the
+        round-off floor of badly scaled residuals).
     max_iterations
         Newton iterations per corrector before the step is retried smaller.
     target_iterations
@@ -129,12 +135,14 @@ class ContinuationSettings:
     max_lam_step: float = 0.05
     max_tangent_angle: float = 0.15
     tolerance: float = 1e-10
+    step_tolerance: float = 1e-11
     max_iterations: int = 8
-    target_iterations: int = 3
+    target_iterations: int = 4
     max_steps: int = 5000
 
     def __post_init__(self) -> None:
-        for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance"):
+        for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance",
+                     "step_tolerance"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContinuationSettings.{name} must be positive, got {value!r}")
@@ -209,33 +217,36 @@ def _is_sparse(J) -> bool:
     return scipy.sparse.issparse(J)
 
 
-def _solve(J, rhs: np.ndarray) -> np.ndarray:
-    if _is_sparse(J):
-        return scipy.sparse.linalg.splu(J.tocsc()).solve(rhs)
-    return np.linalg.solve(J, rhs)
+class _SparseLU:
+    """LU of a sparse matrix with its determinant sign.
+
+    The natural column order is kept (the problems here order unknowns along the ring,
+    which makes their Jacobians banded) and partial pivoting uses a relaxed threshold
+    that prefers the diagonal, as suits the nearly symmetric Jacobians of energies.
+    """
+
+    def __init__(self, J):
+        self.lu = scipy.sparse.linalg.splu(J.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.1)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self.lu.solve(b)
+
+    @property
+    def det_sign(self) -> int:
+        d = self.lu.U.diagonal()
+        return int(np.prod(np.sign(d))) * _permutation_parity(self.lu.perm_r) * _permutation_parity(self.lu.perm_c)
 
 
-def _bordered(J, jl: np.ndarray, bx: np.ndarray, bl: float):
-    """``[[J, jl], [bx^T, bl]]`` as a dense array or a sparse CSC matrix."""
-    if _is_sparse(J):
-        return scipy.sparse.bmat([[J, scipy.sparse.csc_matrix(jl[:, None])],
-                                  [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
-    n = J.shape[0]
-    A = np.empty((n + 1, n + 1))
-    A[:n, :n] = J
-    A[:n, n] = jl
-    A[n, :n] = bx
-    A[n, n] = bl
-    return A
-
-
+@numba.njit(cache=True)
 def _permutation_parity(perm: np.ndarray) -> int:
     """+1 for an even permutation, -1 for an odd one."""
-    seen = np.zeros(len(perm), dtype=bool)
+    n = perm.shape[0]
+    seen = np.zeros(n, dtype=np.bool_)
     parity = 1
-    for i in range(len(perm)):
+    for i in range(n):
         if not seen[i]:
-            j, length = i, 0
+            j = i
+            length = 0
             while not seen[j]:
                 seen[j] = True
                 j = perm[j]
@@ -245,26 +256,64 @@ def _permutation_parity(perm: np.ndarray) -> int:
     return parity
 
 
+def _bordered(J, jl: np.ndarray, bx: np.ndarray, bl: float) -> np.ndarray:
+    """``[[J, jl], [bx^T, bl]]`` as a dense array."""
+    n = J.shape[0]
+    A = np.empty((n + 1, n + 1))
+    A[:n, :n] = J
+    A[:n, n] = jl
+    A[n, :n] = bx
+    A[n, n] = bl
+    return A
+
+
+def _solve_bordered(J, jl, bx, bl, f, g, lu=None):
+    """Solve ``[[J, jl], [bx^T, bl]] [y; mu] = [f; g]``.
+
+    Dense ``J``: directly. Sparse ``J``: block elimination with one LU of ``J`` (``lu``
+    if given), falling back to the sparse bordered matrix when the Schur complement is
+    too small (``J`` singular to working precision, as exactly at a fold).
+    """
+    if not _is_sparse(J):
+        n = J.shape[0]
+        rhs = np.empty(n + 1)
+        rhs[:n] = f
+        rhs[n] = g
+        d = np.linalg.solve(_bordered(J, jl, bx, bl), rhs)
+        return d[:n], float(d[n])
+    lu = lu or _SparseLU(J)
+    z1 = lu.solve(f)
+    z2 = lu.solve(jl)
+    schur = bl - float(bx @ z2)
+    scale = abs(bl) + float(np.linalg.norm(bx) * np.linalg.norm(z2))
+    if np.all(np.isfinite(z2)) and abs(schur) > 1e-10 * scale:
+        mu = (g - float(bx @ z1)) / schur
+        return z1 - mu * z2, mu
+    B = scipy.sparse.bmat([[J, scipy.sparse.csc_matrix(jl[:, None])],
+                           [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
+    rhs = np.append(f, g)
+    d = scipy.sparse.linalg.splu(B).solve(rhs)
+    return d[:-1], float(d[-1])
+
+
 def det_sign(J) -> int:
     """Sign of ``det(J)`` for a dense or sparse square matrix (0 if singular)."""
     if _is_sparse(J):
         try:
-            lu = scipy.sparse.linalg.splu(J.tocsc())
+            return _SparseLU(J).det_sign
         except RuntimeError:  # exactly singular
             return 0
-        d = lu.U.diagonal()
-        return int(np.prod(np.sign(d))) * _permutation_parity(lu.perm_r) * _permutation_parity(lu.perm_c)
     sign, _ = np.linalg.slogdet(J)
     return int(np.sign(sign))
 
 
 def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,
-           max_iterations: int = 20) -> _NewtonOutcome:
+           step_tolerance: float = 1e-11, max_iterations: int = 20) -> _NewtonOutcome:
     """Newton's method on ``R(x, lam) = 0`` at fixed ``lam``."""
-    return _correct(problem, x, lam, None, tolerance, max_iterations)
+    return _correct(problem, x, lam, None, tolerance, max_iterations, step_tolerance=step_tolerance)
 
 
-def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -> _NewtonOutcome:
+def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, step_tolerance=0.0) -> _NewtonOutcome:
     """Newton corrector; ``border = (t_x, t_lam, x_p, lam_p)`` adds the arclength equation."""
     x = np.array(x, dtype=float)
     previous = math.inf
@@ -292,17 +341,18 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None) -
         previous = rn_all
         try:
             if border is None:
-                x = x + _solve(ev.jac_x, -r)
+                d = _SparseLU(ev.jac_x).solve(-r) if _is_sparse(ev.jac_x) else np.linalg.solve(ev.jac_x, -r)
+                x = x + d
             else:
-                n = x.size
-                rhs = np.empty(n + 1)
-                rhs[:n] = -r
-                rhs[n] = -g
-                d = _solve(_bordered(ev.jac_x, ev.jac_lam, tx, tl), rhs)
-                x = x + d[:n]
-                lam = lam + float(d[n])
+                dx, dl = _solve_bordered(ev.jac_x, ev.jac_lam, tx, tl, -r, -g)
+                d = np.append(dx, dl)
+                x = x + dx
+                lam = lam + dl
             if not np.all(np.isfinite(x)):
                 raise ValueError("non-finite Newton update")
+            if it >= 1 and float(np.max(np.abs(d))) <= step_tolerance:
+                # converged to round-off; the Jacobian of the previous iterate is kept
+                return _NewtonOutcome(x, lam, ev, it + 1, rn_all, True, "")
         except (np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
             return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"singular Newton system ({exc})")
     raise AssertionError("unreachable")  # pragma: no cover
@@ -320,14 +370,27 @@ def _tangent_and_det_sign(ev: Evaluation, previous: tuple[np.ndarray, float] | N
         bx, bl = np.zeros(n), 1.0
     else:
         bx, bl = previous
-    rhs = np.zeros(n + 1)
-    rhs[n] = 1.0
-    t = _solve(_bordered(ev.jac_x, ev.jac_lam, bx, bl), rhs)
-    t /= np.linalg.norm(t)
-    tx, tl = t[:-1], float(t[-1])
+    lu = None
+    if _is_sparse(ev.jac_x):
+        try:
+            lu = _SparseLU(ev.jac_x)
+            sign = lu.det_sign
+        except RuntimeError:
+            lu, sign = None, 0
+    else:
+        sign = det_sign(ev.jac_x)
+    if lu is None and _is_sparse(ev.jac_x):
+        B = scipy.sparse.bmat([[ev.jac_x, scipy.sparse.csc_matrix(ev.jac_lam[:, None])],
+                               [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
+        t = scipy.sparse.linalg.splu(B).solve(np.append(np.zeros(n), 1.0))
+        tx, tl = t[:-1], float(t[-1])
+    else:
+        tx, tl = _solve_bordered(ev.jac_x, ev.jac_lam, bx, bl, np.zeros(n), 1.0, lu)
+    norm = math.sqrt(float(tx @ tx) + tl * tl)
+    tx, tl = tx / norm, tl / norm
     if previous is None and tl < 0.0:
         tx, tl = -tx, -tl
-    return (tx, tl), det_sign(ev.jac_x)
+    return (tx, tl), sign
 
 
 def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,
@@ -400,7 +463,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         if progress is not None and lam_end != lam0:
             progress(min(1.0, max(0.0, (out.lam - lam0) / (lam_end - lam0))))
 
-    start = _correct(problem, x0, lam0, None, settings.tolerance, 2 * settings.max_iterations, counter)
+    start = _correct(problem, x0, lam0, None, settings.tolerance, 2 * settings.max_iterations, counter,
+                     settings.step_tolerance)
     if not start.converged:
         return finish(Status.START_FAILED, f"start point at {parameter_name} = {lam0} did not converge: {start.reason}")
     tangent, det = _tangent_and_det_sign(start.evaluation, None)
@@ -418,14 +482,18 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         ds = min(ds, settings.max_step)
         while True:
             xp, lp = x + ds * tx, lam + ds * tl
-            out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations, counter)
+            out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations, counter,
+                           settings.step_tolerance)
             reason = out.reason
             if out.converged:
                 new_tangent, new_det = _tangent_and_det_sign(out.evaluation, tangent)
                 angle = math.acos(min(1.0, max(-1.0, float(new_tangent[0] @ tx + new_tangent[1] * tl))))
-                if angle <= 2.0 * settings.max_tangent_angle:
+                if abs(out.lam - lam) > 1.2 * settings.max_lam_step:
+                    reason = f"the corrector moved {parameter_name} by {abs(out.lam - lam):.3g}"
+                elif angle <= 2.0 * settings.max_tangent_angle:
                     break
-                reason = f"tangent turned by {angle:.3f} rad"
+                else:
+                    reason = f"tangent turned by {angle:.3f} rad"
             ds *= 0.5
             if ds < settings.min_step:
                 return finish(Status.STEP_TOO_SMALL,
@@ -435,7 +503,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         if (out.lam - lam_end) * direction >= 0.0:
             f = (lam_end - lam) / (out.lam - lam)
             guess = x + f * (out.x - x)
-            end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter)
+            end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter,
+                     settings.step_tolerance)
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
             end_tangent, end_det = _tangent_and_det_sign(end.evaluation, tangent)

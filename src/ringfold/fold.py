@@ -20,7 +20,7 @@ __all__ = ["Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "
 
 def fold(ring: Ring, section: Section = Section(), material: Material = Material(), *,
          loading: Loading = Loading(), model: Model = Model.ROD, options=None,
-         continuation: ContinuationSettings = ContinuationSettings(),
+         continuation: ContinuationSettings | None = None,
          progress: Callable[[float], None] | None = None) -> FoldResult:
     """Fold ``ring`` from ``theta = 0`` to ``loading.theta_end`` (SPEC 2-4).
 
@@ -38,7 +38,7 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
         The model's discretization options (default: the model's defaults), e.g.
         :class:`~ringfold.rod.RodOptions` for ``Model.ROD``.
     continuation
-        Step control of the path following.
+        Step control of the path following (default: the model's defaults).
     progress
         Called with the fraction of ``theta_end`` reached so far.
 
@@ -55,5 +55,14 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
             options = RodOptions()
         if not isinstance(options, RodOptions):
             raise TypeError(f"options for the rod model must be RodOptions, got {type(options).__name__}")
-        return solve(ring, section, material, loading, options, continuation, progress)
+        return solve(ring, section, material, loading, options, continuation or ContinuationSettings(), progress)
+    if model is Model.DER:
+        from .der import DEROptions
+        from .der.solve import solve as solve_der
+
+        if options is None:
+            options = DEROptions()
+        if not isinstance(options, DEROptions):
+            raise TypeError(f"options for the full-ring model must be DEROptions, got {type(options).__name__}")
+        return solve_der(ring, section, material, loading, options, continuation, progress)
     raise ValueError(f"model {model.value!r} is not available; allowed: {[m.value for m in Model]}")

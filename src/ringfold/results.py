@@ -121,7 +121,9 @@ class FoldPath:
     dtheta_ds`` wherever the path is not vertical (NaN where a model provides none).
     ``stability_parity`` is 0 where the stability index under angle control equals that
     of the flat start; ``frame_error`` is the largest departure of the material frames
-    from orthonormality (for quaternions: ``max | |q| - 1 |``).
+    from orthonormality (for quaternions: ``max | |q| - 1 |``). ``lowest_eigenvalue``
+    (models with a Hessian) is the smallest eigenvalue of the constrained Hessian: the
+    path is stable under angle control where it is positive.
     """
 
     theta: np.ndarray
@@ -135,6 +137,7 @@ class FoldPath:
     residual_norm: np.ndarray
     frame_error: np.ndarray
     iterations: np.ndarray
+    lowest_eigenvalue: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.theta)

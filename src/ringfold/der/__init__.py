@@ -1,0 +1,5 @@
+"""The full-ring discrete elastic rod (SPEC section 5)."""
+
+from .model import DEROptions, DiscreteRingProblem
+
+__all__ = ["DEROptions", "DiscreteRingProblem"]

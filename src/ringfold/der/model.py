@@ -1,0 +1,370 @@
+"""The whole ring as a discrete rod, without symmetry assumptions (SPEC section 5).
+
+Contract: turn any ring (single- or multi-layer, polygonal, circular or a general arc
+chain) with its loading points and a section stiffness into the continuation problem
+``R(u, theta) = grad_u E = 0`` with the exact sparse Hessian as Jacobian, where ``E`` is
+the energy of :mod:`ringfold.der._kernels`, and rebuild nodes, frames and curvatures from
+a solution. Normalized with ``R0`` and ``GJ``.
+
+Discretization: ``N`` nodes on the deployed centreline (at every joint of the chain;
+every loading point is the midpoint of an edge), one material frame (quaternion) per
+edge. The deployed shape, with its natural curvatures taken from the discrete deployed
+frames, has zero energy exactly. Prescribed: the frames of the loading edges, turned about
+their tangents by ``sense * theta``, and the position of node 0 (next to the first
+loading point) against rigid translation; the frames fix rigid rotation.
+
+The unknown order interleaves each node's position with its edge's quaternion, so the
+Hessian is block-banded (plus the closing wrap-around).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse
+
+from ..continuation import Evaluation
+from ..geometry import Ring
+from . import _kernels as K
+
+__all__ = ["DEROptions", "DiscreteRingProblem", "quaternion_from_frame", "quaternion_product"]
+
+
+@dataclass(frozen=True)
+class DEROptions:
+    """Discretization of the full-ring model.
+
+    Parameters
+    ----------
+    nodes
+        Target number of nodes of the whole ring (default: 240 per layer).
+    max_edge_turning
+        Largest natural tangent turning across one edge in rad (resolves the corners).
+    stretch_stiffness
+        ``EA R0^2 / GJ`` for extension and shear; ``None`` uses the section's ``E t h``.
+    perturbation
+        Amplitude, in ``1 / R0``, of a symmetry-breaking imperfection
+        ``perturbation * sin(2 pi s / L_ring)`` added to the natural in-plane curvature
+        (0: a perfect ring; small values such as 1e-3 let asymmetric paths be found).
+    stability
+        Compute the lowest eigenvalues of the constrained Hessian at every path point.
+    """
+
+    nodes: int | None = None
+    max_edge_turning: float = 0.15
+    stretch_stiffness: float | None = None
+    perturbation: float = 0.0
+    stability: bool = True
+
+    def __post_init__(self) -> None:
+        if self.nodes is not None and (isinstance(self.nodes, bool) or int(self.nodes) < 12):
+            raise ValueError(f"DEROptions.nodes must be an integer >= 12, got {self.nodes!r}")
+        if not (math.isfinite(self.max_edge_turning) and 0 < self.max_edge_turning <= 1.0):
+            raise ValueError(f"DEROptions.max_edge_turning {self.max_edge_turning!r} is outside (0, 1] rad")
+        if self.stretch_stiffness is not None and not (self.stretch_stiffness > 0):
+            raise ValueError(f"DEROptions.stretch_stiffness must be positive, got {self.stretch_stiffness!r}")
+        if not math.isfinite(self.perturbation):
+            raise ValueError(f"DEROptions.perturbation must be finite, got {self.perturbation!r}")
+
+    def refined(self, factor: float, ring: Ring) -> "DEROptions":
+        """A copy with ``factor`` times as many nodes (and finer corners)."""
+        n = self.node_count(ring)
+        return DEROptions(int(round(n * factor)), self.max_edge_turning / factor, self.stretch_stiffness,
+                          self.perturbation, self.stability)
+
+    def node_count(self, ring: Ring) -> int:
+        return int(self.nodes) if self.nodes is not None else 240 * ring.layers
+
+
+def quaternion_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p q`` of quaternions (..., 4), scalar first."""
+    p0, pv = p[..., :1], p[..., 1:]
+    q0, qv = q[..., :1], q[..., 1:]
+    return np.concatenate([p0 * q0 - np.sum(pv * qv, axis=-1, keepdims=True),
+                           p0 * qv + q0 * pv + np.cross(pv, qv)], axis=-1)
+
+
+def _times_e3_rotation(q: np.ndarray, c: float, s: float) -> np.ndarray:
+    """``q (c, 0, 0, s)``: the Hamilton product with a rotation about the body ``e3``."""
+    q0, q1, q2, q3 = q
+    return np.array([q0 * c - q3 * s, q1 * c + q2 * s, q2 * c - q1 * s, q3 * c + q0 * s])
+
+
+def quaternion_from_frame(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (n, 4) whose rotation matrices have columns ``R[:, :, k]``."""
+    n = R.shape[0]
+    q = np.empty((n, 4))
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    for i in range(n):
+        m = R[i]
+        # Shepperd: pick the largest of 4 q0^2, 4 q1^2, ... for accuracy
+        cands = (tr[i], m[0, 0], m[1, 1], m[2, 2])
+        k = int(np.argmax(cands))
+        if k == 0:
+            r = math.sqrt(1.0 + tr[i]) * 2
+            q[i] = (0.25 * r, (m[2, 1] - m[1, 2]) / r, (m[0, 2] - m[2, 0]) / r, (m[1, 0] - m[0, 1]) / r)
+        elif k == 1:
+            r = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+            q[i] = ((m[2, 1] - m[1, 2]) / r, 0.25 * r, (m[0, 1] + m[1, 0]) / r, (m[0, 2] + m[2, 0]) / r)
+        elif k == 2:
+            r = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+            q[i] = ((m[0, 2] - m[2, 0]) / r, (m[0, 1] + m[1, 0]) / r, 0.25 * r, (m[1, 2] + m[2, 1]) / r)
+        else:
+            r = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+            q[i] = ((m[1, 0] - m[0, 1]) / r, (m[0, 2] + m[2, 0]) / r, (m[1, 2] + m[2, 1]) / r, 0.25 * r)
+    return q / np.linalg.norm(q, axis=1)[:, None]
+
+
+def frames_from_quaternions(q: np.ndarray) -> np.ndarray:
+    """Frames (..., 3, 3) with rows ``e1, e2, e3`` (SPEC 3's ``Q``) of quaternions (..., 4)."""
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    F = np.empty(q.shape[:-1] + (3, 3))
+    F[..., 0, :] = 2 * np.stack([q0**2 + q1**2 - 0.5, q1 * q2 + q0 * q3, q1 * q3 - q0 * q2], axis=-1)
+    F[..., 1, :] = 2 * np.stack([q1 * q2 - q0 * q3, q0**2 + q2**2 - 0.5, q2 * q3 + q0 * q1], axis=-1)
+    F[..., 2, :] = 2 * np.stack([q1 * q3 + q0 * q2, q2 * q3 - q0 * q1, q0**2 + q3**2 - 0.5], axis=-1)
+    return F
+
+
+def _mesh(ring: Ring, n_target: int, max_turning: float) -> tuple[np.ndarray, list[int]]:
+    """Node arc lengths (from the chain start, in [0, L)) and the loading edges.
+
+    Nodes sit on every joint of the chain; each loading point is the midpoint of an edge
+    (its two nodes at ``s_L -+ delta / 2``). Returns the node arc lengths, rolled so that
+    node 0 is the first node before the first loading point, and the index of the edge
+    centred at each loading point.
+    """
+    L = ring.length
+    loads = [lp.s % L for lp in ring.loading_points]
+    joints = np.concatenate([[0.0], np.cumsum([seg.length for seg in ring.segments])])[:-1]
+    breaks = np.unique(np.round(np.concatenate([joints, loads]) / L, 12)) * L
+    breaks = breaks[breaks < L * (1 - 1e-12)]
+    is_load = np.array([np.min(np.abs(((b - np.array(loads)) + 0.5 * L) % L - 0.5 * L)) < 1e-9 * L for b in breaks])
+    pieces_len = np.diff(np.append(breaks, L))
+    mids = breaks + 0.5 * pieces_len
+    kappa = ring.natural_curvature(mids)
+    turn = np.abs(kappa * pieces_len)
+
+    def count(h):
+        return np.maximum(1, np.maximum(np.ceil(pieces_len / h), np.ceil(turn / max_turning))).astype(int)
+
+    lo, hi = 1e-6 * L, L
+    for _ in range(60):  # bisection on the spacing to meet the node target
+        h = math.sqrt(lo * hi)
+        if count(h).sum() > n_target:
+            lo = h
+        else:
+            hi = h
+    n_per = count(lo)  # at least the target number of nodes
+    delta = {}
+    nb = len(breaks)
+    for k in range(nb):
+        if is_load[k]:
+            # the centred edge takes the finer of the two neighbouring spacings
+            before = pieces_len[k - 1] / n_per[k - 1]
+            after = pieces_len[k] / n_per[k]
+            delta[k] = min(before, after)
+    nodes = []
+    for k in range(nb):
+        a = breaks[k]
+        Lp = pieces_len[k]
+        start = 0.5 * delta[k] if is_load[k] else 0.0
+        end_idx = (k + 1) % nb
+        end = Lp - 0.5 * delta[end_idx] if is_load[end_idx] else Lp
+        m = max(1, n_per[k] - (1 if (is_load[k] or is_load[end_idx]) else 0))
+        inner = np.linspace(start, end, m + 1)
+        if not is_load[end_idx]:
+            inner = inner[:-1]  # the end joint is the next piece's first node
+        nodes.append(a + inner)
+    s_nodes = np.sort(np.concatenate(nodes) % L)
+    first = loads[0]
+    # node 0 sits just before the first loading point (s = s_A - delta / 2)
+    k0 = int(np.argmin(np.abs(((s_nodes - first) + 0.5 * L) % L - 0.5 * L + 0.5 * delta[int(np.flatnonzero(is_load)[0])])))
+    s_nodes = np.roll(s_nodes, -k0)
+    loading_edges = []
+    for sl in loads:
+        # the edge whose midpoint is the loading point
+        nxt = np.roll(s_nodes, -1)
+        mid = (s_nodes + ((nxt - s_nodes) % L) / 2) % L
+        loading_edges.append(int(np.argmin(np.abs(((mid - sl) + 0.5 * L) % L - 0.5 * L))))
+    return s_nodes, loading_edges
+
+
+class DiscreteRingProblem:
+    """The full-ring discrete rod as a continuation problem in ``theta``.
+
+    Parameters
+    ----------
+    ring
+        Any ring; its ``loading_points`` say where and in which sense ``theta`` acts.
+    alpha, beta
+        ``EI1 / GJ`` and ``EI2 / GJ``.
+    stretch_stiffness
+        ``EA R0^2 / GJ``.
+    options
+        :class:`DEROptions`.
+    """
+
+    def __init__(self, ring: Ring, alpha: float, beta: float, stretch_stiffness: float,
+                 options: DEROptions = DEROptions()):
+        self.ring = ring
+        self.options = options
+        self.alpha, self.beta = float(alpha), float(beta)
+        R0 = ring.R0
+        s_nodes, loading_edges = _mesh(ring, options.node_count(ring), options.max_edge_turning)
+        N = len(s_nodes)
+        self.N = N
+        self.s_nodes = s_nodes  # m, from the chain start
+        X = ring.positions(s_nodes) / R0
+        chords = np.roll(X, -1, axis=0) - X
+        ell = np.linalg.norm(chords, axis=1)
+        d3 = chords / ell[:, None]
+        up = np.array([1.0, 0.0, 0.0])
+        d1 = up - (d3 @ up)[:, None] * d3
+        d1 /= np.linalg.norm(d1, axis=1)[:, None]
+        d2 = np.cross(d3, d1)
+        Qbar = quaternion_from_frame(np.stack([d1, d2, d3], axis=2))
+        for j in range(1, N):  # continuous sign along the chain
+            if Qbar[j] @ Qbar[j - 1] < 0:
+                Qbar[j] = -Qbar[j]
+        wrap = np.ones(N)
+        if Qbar[N - 1] @ Qbar[0] < 0:  # odd number of turns: the chain returns as -q
+            wrap[0] = -1.0
+        self.wrap = wrap
+        self.ell = ell
+        self.lvor = 0.5 * (ell + np.roll(ell, 1))
+        self.Xbar, self.Qbar = X, Qbar
+        Kbar = K.vertex_curvatures(Qbar, wrap)
+        if options.perturbation:
+            Kbar = Kbar.copy()
+            Kbar[:, 0] += options.perturbation * self.lvor * np.sin(2 * math.pi * s_nodes / ring.length)
+        self.Kbar = Kbar
+        self.stiff = np.array([self.alpha, self.beta, 1.0])
+        self.k_s = float(stretch_stiffness)
+        self.k_n = self.k_s * ell
+        self.loading_edges = loading_edges
+        self.senses = [lp.sense for lp in ring.loading_points]
+        # prescribed DOFs: node 0's position, the loading edges' quaternions
+        fixed = [0, 1, 2]
+        for e in loading_edges:
+            fixed += [K.BLOCK * e + 3 + k for k in range(4)]
+        self.fixed = np.array(sorted(fixed))
+        free = np.ones(K.BLOCK * N, dtype=bool)
+        free[self.fixed] = False
+        self.free_dofs = np.flatnonzero(free)
+        self.free_index = np.full(K.BLOCK * N, -1, dtype=np.int64)
+        self.free_index[self.free_dofs] = np.arange(len(self.free_dofs))
+        self.size = len(self.free_dofs)
+        cap = K.HESS_PER_EDGE * N
+        self._rows = np.empty(cap, dtype=np.int64)
+        self._cols = np.empty(cap, dtype=np.int64)
+        self._vals = np.empty(cap)
+        self._grad = np.empty(K.BLOCK * N)
+        self._jt = np.empty(self.size)
+        self._en = np.empty(4)
+        self.ring_length_bar = float(ell.sum())
+
+    # --- prescribed values ----------------------------------------------------------
+    def prescribed(self, theta: float):
+        """Full vector with the prescribed values at ``theta``, its first and second
+        derivatives in ``theta`` (zero away from the loading edges)."""
+        cached = getattr(self, "_prescribed_cache", None)
+        if cached is not None and cached[0] == theta:
+            return cached[1].copy(), cached[2], cached[3]
+        z = np.zeros(K.BLOCK * self.N)
+        dz = np.zeros_like(z)
+        d2z = np.zeros_like(z)
+        z[0:3] = self.Xbar[0]
+        for e, sense in zip(self.loading_edges, self.senses):
+            half = 0.5 * sense * theta
+            c, s_ = math.cos(half), math.sin(half)
+            sl = slice(K.BLOCK * e + 3, K.BLOCK * e + 7)
+            # q_L = qbar (c, 0, 0, s): a turn by sense * theta about the body tangent e3
+            z[sl] = _times_e3_rotation(self.Qbar[e], c, s_)
+            dz[sl] = 0.5 * sense * _times_e3_rotation(self.Qbar[e], -s_, c)
+            d2z[sl] = -0.25 * z[sl]
+        self._prescribed_cache = (theta, z.copy(), dz, d2z)
+        return z, dz, d2z
+
+    def full_vector(self, u: np.ndarray, theta: float) -> np.ndarray:
+        z, _, _ = self.prescribed(theta)
+        z[self.free_dofs] = u
+        return z
+
+    def deployed_guess(self) -> np.ndarray:
+        z = np.concatenate([self.Xbar, self.Qbar], axis=1).reshape(-1)
+        return z[self.free_dofs].copy()
+
+    # --- continuation protocol ------------------------------------------------------
+    def evaluate(self, u: np.ndarray, theta: float) -> Evaluation:
+        """Gradient (residual), sparse Hessian, ``dR/dtheta`` and ``[M_bar, U_bar]``.
+
+        ``M_bar`` is the mean of the loading points' ``M_bar_L``, each half the twisting
+        couple applied there (``dU/dtheta = 2 sum_L M_bar_L``; 4 M_bar for two points).
+        """
+        z, dz, d2z = self.prescribed(theta)
+        z[self.free_dofs] = u
+        Z = z.reshape(self.N, K.BLOCK)
+        X = np.ascontiguousarray(Z[:, :3])
+        Q = np.ascontiguousarray(Z[:, 3:])
+        nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
+                               self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
+                               self._jt, self._en)
+        J = self._to_csc(nnz)
+        g = self._grad
+        residual = g[self.free_dofs].copy()
+        npts = len(self.loading_edges)
+        work = float(g @ dz)  # dU/dtheta = sum_L g_L . dq_L/dtheta
+        M = work / (2.0 * npts)
+        U = float(self._en[0] + self._en[1] + self._en[2])
+        jt = self._jt.copy()
+        dM_du = jt / (2.0 * npts)
+        dM_dth = (quad + float(g @ d2z)) / (2.0 * npts)
+        obs = np.array([M, U])
+        obs_x = np.vstack([dM_du, residual])
+        obs_l = np.array([dM_dth, work])
+        return Evaluation(residual, J, jt, obs, obs_x, obs_l)
+
+    def _to_csc(self, nnz: int):
+        """CSC Hessian from the COO triplets; the (constant) pattern is analysed once."""
+        n = self.size
+        if getattr(self, "_pattern", None) is None or self._pattern[0] != nnz:
+            key = self._cols[:nnz] * n + self._rows[:nnz]
+            uniq, inverse = np.unique(key, return_inverse=True)
+            indices = (uniq % n).astype(np.int32)
+            counts = np.bincount(uniq // n, minlength=n)
+            indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+            self._pattern = (nnz, inverse, indices, indptr, len(uniq))
+        _, inverse, indices, indptr, m = self._pattern
+        data = np.bincount(inverse, weights=self._vals[:nnz], minlength=m)
+        return scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+
+    def loading_moments(self, u: np.ndarray, theta: float) -> np.ndarray:
+        """``M_bar_L`` of every loading point (half the couple applied there)."""
+        self.evaluate(u, theta)
+        _, dz, _ = self.prescribed(theta)
+        out = []
+        for e in self.loading_edges:
+            sl = slice(K.BLOCK * e + 3, K.BLOCK * e + 7)
+            out.append(0.5 * float(self._grad[sl] @ dz[sl]))
+        return np.array(out)
+
+    def energy_terms(self, u: np.ndarray, theta: float) -> np.ndarray:
+        """``[bending, twisting, stretching, gauge]`` normalized energies."""
+        self.evaluate(u, theta)
+        return self._en.copy()
+
+    # --- output ----------------------------------------------------------------------
+    def nodes_and_frames(self, u: np.ndarray, theta: float):
+        """Node positions (N, 3), node frames (N, 3, 3) and node curvatures (N, 3),
+        normalized; node frames average the two adjacent edges' quaternions."""
+        Z = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
+        X = Z[:, :3]
+        Q = Z[:, 3:]
+        prev = np.roll(Q, 1, axis=0) * self.wrap[:, None]
+        Fn = frames_from_quaternions(prev + Q)
+        kap = K.vertex_curvatures(np.ascontiguousarray(Q), self.wrap) / self.lvor[:, None]
+        edge_frames = frames_from_quaternions(Q)
+        return X, Fn, kap, edge_frames, np.linalg.norm(Q, axis=1)
