@@ -101,3 +101,62 @@ def test_bad_input_names_value_and_range(args, message, tmp_path):
 def test_range_command():
     res = run(["range", "--polygon", "6"])
     assert res.exit_code == 0 and "[-2.094395, 3.000000]" in res.output
+
+
+def test_full_ring_model_from_the_command_line(tmp_path):
+    rod = json.loads(run(["fold", "--curvature", "-1", "--json", "--no-figures", "--out", str(tmp_path / "r")]).output)
+    der = json.loads(run(["fold", "--curvature", "-1", "--model", "der", "--nodes", "120", "--json", "--no-figures",
+                          "--out", str(tmp_path / "d")]).output)
+    assert REQUIRED_KEYS <= der.keys() and der["model"] == "der" and rod["model"] == "rod"
+    # same keys, same meaning: the coarse full-ring mesh is within 1 % of the rod model
+    assert der["peak_moment"] == pytest.approx(rod["peak_moment"], rel=0.01)
+    assert der["packing_ratio"] == pytest.approx(rod["packing_ratio"], abs=0.003)
+    assert der["state"] == rod["state"]
+
+
+def test_double_layer_and_general_rings_need_the_full_ring_model(tmp_path):
+    res = CliRunner().invoke(main, ["fold", "--polygon", "4", "--layers", "2", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "use --model der" in res.output
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"name": "two arcs", "R0": 200, "pieces": [{"arc": {"radius": 200, "angle": 360}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "use --model der" in res.output
+    res = CliRunner().invoke(main, ["fold", "--nodes", "100", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--model der" in res.output
+
+
+def test_ring_file_circle_matches_the_circle(tmp_path):
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"name": "circle", "R0": 200, "pieces": [{"arc": {"radius": 200, "angle": 360}}],
+                                     "symmetric": True}))
+    a = json.loads(run(["fold", "--ring-file", str(ring_file), "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    b = json.loads(run(["fold", "--circle", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert a["peak_moment"] == pytest.approx(b["peak_moment"], rel=1e-9)
+
+
+def test_bad_ring_file(tmp_path):
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"pieces": [{"arc": {"radius": 100, "angle": 300}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--model", "der", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "total turning" in res.output
+    ring_file.write_text(json.dumps({"pieces": [{"spiral": {}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--model", "der", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "unknown kind 'spiral'" in res.output
+
+
+@pytest.mark.slow
+def test_double_layer_square_runs_from_the_command_line(tmp_path):
+    # the command: ringfold fold --polygon 4 --layers 2 --curvature -1 --model der
+    res = run(["fold", "--polygon", "4", "--layers", "2", "--curvature", "-1", "--model", "der", "--json",
+               "--out", str(tmp_path)])
+    data = json.loads(res.output)
+    assert data["status"] == "completed"
+    assert data["energy_at_pi"] == pytest.approx(data["energy_at_pi_force_free"], rel=1e-2)
+    assert data["state"] in {"foldable", "inverts", "unfoldable"} and 0 < data["packing_ratio"] < 1
+    for name in ("moment.png", "energy.png", "shapes.png", "snapshots.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_eight_from_the_command_line(tmp_path):
+    data = json.loads(run(["fold", "--eight", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert data["loops"] == 1 and data["straight_sides"] is True and data["state"] == "inverts"

@@ -92,6 +92,7 @@ class FoldSummary:
     """The answers a user wants from one fold."""
 
     description: str
+    model: str
     status: str
     message: str
     wall_seconds: float
@@ -273,6 +274,14 @@ def folded_shape(result: FoldResult, index: int = -1) -> FoldedShape:
     )
 
 
+def _model_description(result: FoldResult) -> str:
+    if result.model.value == "rod":
+        return "Kirchhoff rod, symmetric quarter ring"
+    if result.model.value == "der":
+        return f"full-ring discrete rod, {len(result.node_s)} nodes"
+    return f"{result.model.value} model"
+
+
 def summarize(result: FoldResult) -> FoldSummary:
     """All SPEC 4 answers for one fold."""
     p = result.path
@@ -297,6 +306,7 @@ def summarize(result: FoldResult) -> FoldSummary:
     reached_pi = completed and abs(p.theta[-1] - math.pi) < 1e-9
     return FoldSummary(
         description=ring.description,
+        model=result.model.value,
         status=result.status.value,
         message=result.message,
         wall_seconds=result.wall_seconds,
@@ -322,6 +332,10 @@ def summarize(result: FoldResult) -> FoldSummary:
         alpha=result.stiffness.alpha,
         beta=result.stiffness.beta,
         extra={
+            "model_description": _model_description(result),
+            "min_lowest_eigenvalue": (float(np.nanmin(p.lowest_eigenvalue))
+                                      if p.lowest_eigenvalue is not None and np.isfinite(p.lowest_eigenvalue).any()
+                                      else math.nan),
             "side_curvature_ratio": shape_end.side_curvature_ratio if shape_end else math.nan,
             "planarity": shape_end.planarity if shape_end else math.nan,
             "turning_number": shape_end.turning_number if shape_end else math.nan,

@@ -44,6 +44,10 @@ def _ring_options(f):
         click.option("--nu", type=float, default=0.3, help="Poisson's ratio."),
         click.option("--size", type=click.Choice([s.value for s in _size_conventions()]), default="source",
                      help="Size convention of curved polygons (SPEC 1)."),
+        click.option("--layers", type=int, default=1, help="Layers of a coiled polygon (2: double-layer ring)."),
+        click.option("--ring-file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+                     help="A general ring: JSON chain of arcs and lines (see README)."),
+        click.option("--eight", is_flag=True, help="The 8-shaped ring that folds into one straight-line loop."),
     ]
     for option in reversed(options):
         f = option(f)
@@ -56,30 +60,49 @@ def _size_conventions():
     return list(SizeConvention)
 
 
-def _build_specs(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size):
-    from .geometry import CircleRing, PolygonRing, SizeConvention
+def _build_specs(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size, layers=1,
+                 ring_file=None, eight=False, model="rod"):
+    from .geometry import ArcChainRing, CircleRing, CoiledPolygonRing, PolygonRing, SizeConvention, eight_ring
     from .section import Material, Section
 
     for flag, value, unit in (("--R0", R0, "mm"), ("--corner-radius", corner_radius, "mm"),
                               ("--thickness", thickness, "mm"), ("--height", height, "mm"), ("--E", E, "GPa")):
         if not (math.isfinite(value) and value > 0):
             raise click.UsageError(f"{flag} {value:g} {unit} is not allowed: it must be a positive number")
-    if not circle and corner_radius > R0:
+    if corner_radius > R0:
         raise click.UsageError(f"--corner-radius {corner_radius:g} mm is not allowed: it must lie in (0, R0 = {R0:g} mm]")
+    if layers < 1:
+        raise click.UsageError(f"--layers {layers} is not allowed: it must be an integer >= 1")
+    if sum(bool(x) for x in (circle, ring_file, eight)) > 1:
+        raise click.UsageError("choose at most one of --circle, --ring-file and --eight")
     try:
-        if circle:
-            ring = CircleRing(R0=R0 * MM)
+        if ring_file is not None:
+            ring = ArcChainRing.from_file(ring_file)
+        elif eight:
+            ring = eight_ring(R0=R0 * MM)
+        elif circle:
+            ring = CircleRing(R0=R0 * MM) if layers == 1 else None
+            if ring is None:
+                raise click.UsageError("--circle with --layers > 1: use --polygon with --layers for coiled rings")
+        elif layers > 1:
+            ring = CoiledPolygonRing(sides=sides, layers=layers, curvature=curvature, R0=R0 * MM,
+                                     corner_radius=corner_radius * MM, size=SizeConvention(size),
+                                     layer_offset=height * MM)
         else:
             ring = PolygonRing(sides=sides, curvature=curvature, R0=R0 * MM, corner_radius=corner_radius * MM,
                                size=SizeConvention(size))
         section = Section(thickness=thickness * MM, height=height * MM)
         material = Material(youngs_modulus=E * GPA, poisson_ratio=nu)
-    except ValueError as exc:
+    except (ValueError, KeyError, TypeError) as exc:
         raise _spec_error(exc) from None
-    if not ring.has_double_mirror_symmetry:
+    if model == "rod" and not ring.has_double_mirror_symmetry:
+        if layers > 1 or ring_file is not None:
+            raise click.UsageError(f"{ring.description} has no two mirror symmetries: the symmetric rod model "
+                                   "cannot fold it; use --model der (the full-ring model)")
         raise click.UsageError(
             f"--polygon {sides}: the symmetric rod model needs an even number of sides "
-            "(loading at two opposite corners with two mirror symmetries); allowed: even n >= 4, or --circle")
+            "(loading at two opposite corners with two mirror symmetries); allowed: even n >= 4, or --circle; "
+            "or use --model der")
     return ring, section, material
 
 
@@ -89,7 +112,8 @@ def _format_summary(summary, out_dir: Path | None, files: dict) -> str:
     lines = [
         f"ringfold: {s.description}",
         f"  status            {s.status} ({s.message})",
-        f"  model             Kirchhoff rod, symmetric quarter ring (alpha = {s.alpha:.4f}, beta = {s.beta:.3f})",
+        f"  model             {s.extra.get('model_description', 'Kirchhoff rod')} "
+        f"(alpha = {s.alpha:.4f}, beta = {s.beta:.3f})",
         f"  path              {s.path_points} points, max residual {s.max_residual:.1e}, "
         f"max frame error {s.max_frame_error:.1e}",
         f"  snapping point    M_bar = {s.peak_moment:.4f} at theta = {s.theta_at_peak:.4f} rad "
@@ -120,15 +144,33 @@ def _format_summary(summary, out_dir: Path | None, files: dict) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures (faster).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
-def fold(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size, out_dir, as_json, no_figures,
-         quiet):
+@click.option("--model", type=click.Choice(["rod", "der"]), default="rod",
+              help="rod: symmetric quarter-ring Kirchhoff rod; der: full-ring discrete rod (no symmetry assumed).")
+@click.option("--nodes", type=int, default=None, help="Nodes of the full-ring model (default 240 per layer).")
+@click.option("--perturbation", type=float, default=0.0,
+              help="Symmetry-breaking curvature imperfection of the full-ring model, in 1/R0.")
+def fold(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size, layers, ring_file, eight,
+         out_dir, as_json, no_figures, quiet, model, nodes, perturbation):
     """Fold one ring from theta = 0 to pi and summarize it.
 
     Example: ringfold fold --polygon 6 --curvature -1.8
     """
-    ring, section, material = _build_specs(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size)
+    ring, section, material = _build_specs(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size,
+                                           layers, ring_file, eight, model)
     from .analysis import summarize
+    from .fold import Model
     from .fold import fold as fold_ring
+
+    options = None
+    if model == "der":
+        from .der import DEROptions
+
+        try:
+            options = DEROptions(nodes=nodes, perturbation=perturbation)
+        except ValueError as exc:
+            raise _spec_error(exc) from None
+    elif nodes is not None or perturbation:
+        raise click.UsageError("--nodes and --perturbation apply to the full-ring model: add --model der")
     from .io import summary_to_json, write_curves_csv, write_summary_json
 
     show_progress = not quiet and not as_json
@@ -145,7 +187,7 @@ def fold(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, 
                 bar.update(n - last[0])
                 last[0] = n
 
-        result = fold_ring(ring, section, material, progress=progress)
+        result = fold_ring(ring, section, material, model=Model(model), options=options, progress=progress)
     summary = summarize(result)
     files: dict[str, Path] = {}
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -200,6 +242,10 @@ def validate(size):
 
     click.echo(format_table(validation_rows(SizeConvention(size))))
 
+
+from .fe.cli import compare, fe  # noqa: E402
+main.add_command(fe)
+main.add_command(compare)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

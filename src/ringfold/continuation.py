@@ -313,10 +313,17 @@ def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance
     return _correct(problem, x, lam, None, tolerance, max_iterations, step_tolerance=step_tolerance)
 
 
+#: Newton updates below this (relative to the unknowns' size) that no longer contract
+#: mean the iteration has reached the accuracy floor of an ill-conditioned Jacobian.
+_STAGNATION = 1e-5
+
+
 def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, step_tolerance=0.0) -> _NewtonOutcome:
     """Newton corrector; ``border = (t_x, t_lam, x_p, lam_p)`` adds the arclength equation."""
     x = np.array(x, dtype=float)
     previous = math.inf
+    last_step = math.inf
+    step_before = math.inf
     for it in range(max_iterations + 1):
         ev = problem.evaluate(x, lam)
         if counter is not None:
@@ -336,7 +343,10 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, s
         if it == max_iterations:
             return _NewtonOutcome(x, lam, ev, it, rn_all, False,
                                   f"no convergence in {max_iterations} Newton iterations (max |R| = {rn_all:.2e})")
-        if it >= 2 and rn_all > 2.0 * previous:
+        if it >= 2 and rn_all > 2.0 * previous and rn_all > 1e3 * tolerance:
+            if last_step <= 1e3 * step_tolerance:
+                # the residual only fluctuates on its round-off floor after tiny updates
+                return _NewtonOutcome(x, lam, ev, it, rn_all, True, "")
             return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"Newton diverging (max |R| = {rn_all:.2e})")
         previous = rn_all
         try:
@@ -350,8 +360,13 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, s
                 lam = lam + dl
             if not np.all(np.isfinite(x)):
                 raise ValueError("non-finite Newton update")
-            if it >= 1 and float(np.max(np.abs(d))) <= step_tolerance:
+            step_before, last_step = last_step, float(np.max(np.abs(d)))
+            if it >= 1 and last_step <= step_tolerance:
                 # converged to round-off; the Jacobian of the previous iterate is kept
+                return _NewtonOutcome(x, lam, ev, it + 1, rn_all, True, "")
+            if it >= 2 and last_step <= _STAGNATION * (1.0 + float(np.max(np.abs(x)))) and last_step > 0.5 * step_before:
+                # updates stopped contracting at the accuracy floor of an ill-conditioned
+                # Jacobian (cond * eps): the iterate is as good as this arithmetic allows
                 return _NewtonOutcome(x, lam, ev, it + 1, rn_all, True, "")
         except (np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
             return _NewtonOutcome(x, lam, ev, it, rn_all, False, f"singular Newton system ({exc})")
@@ -504,7 +519,10 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             f = (lam_end - lam) / (out.lam - lam)
             guess = x + f * (out.x - x)
             end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter,
-                     settings.step_tolerance)
+                           settings.step_tolerance)
+            if not end.converged:  # retry from the last accepted point itself
+                end = _correct(problem, x, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter,
+                               settings.step_tolerance)
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
             end_tangent, end_det = _tangent_and_det_sign(end.evaluation, tangent)

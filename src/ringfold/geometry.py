@@ -304,13 +304,12 @@ class Ring:
     def loading_points(self) -> tuple["LoadingPoint", ...]:
         """Where and in which sense the bending angle is applied (SPEC 2).
 
-        Single-layer rings with two mirror symmetries: the opposite corners ``A``
-        (``s = 0``) and ``B`` (``s = L/2``), turning the same way about their own,
-        antiparallel tangents (sense ``-1`` with the SPEC 3 quaternion).
+        Single-layer rings: the chain start ``A`` (``s = 0``) and the point half-way round
+        ``B`` (``s = L/2``; the opposite corner of even polygons, the middle of the
+        opposite side of odd ones), turning the same way about their own, antiparallel
+        tangents (sense ``-1`` with the SPEC 3 quaternion).
         """
-        if self.has_double_mirror_symmetry:
-            return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * self.length, -1))
-        raise ValueError(f"{self.description}: no default loading points; give them explicitly")
+        return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * self.length, -1))
 
     def natural_curvature(self, s) -> np.ndarray:
         """Natural curvature ``k1_0`` (1/m) at arc lengths ``s`` (m, taken modulo ``L_ring``).
@@ -507,23 +506,32 @@ class PolygonRing(Ring):
 
 @dataclass(frozen=True)
 class CircleRing(Ring):
-    """Circular ring of radius ``R0`` (m): the limit of one arc all round."""
+    """Circular ring of radius ``R0`` (m): the limit of one arc all round.
+
+    ``layers > 1`` makes a coiled circle (one rod running round ``layers`` times, layers
+    separated out of plane as in :class:`CoiledPolygonRing`).
+    """
 
     R0: float = 0.2
+    layers: int = 1
+    layer_offset: float = 2e-3
 
     def __post_init__(self) -> None:
         R0 = float(self.R0)
         if not math.isfinite(R0) or R0 <= 0:
             raise ValueError(f"R0 must be a positive length, got {self.R0!r}")
         object.__setattr__(self, "R0", R0)
+        if isinstance(self.layers, bool) or not isinstance(self.layers, (int, np.integer)) or self.layers < 1:
+            raise ValueError(f"layers must be an integer >= 1, got {self.layers!r}")
+        object.__setattr__(self, "layers", int(self.layers))
 
     @property
     def description(self) -> str:
-        return "circular ring"
+        return "circular ring" if self.layers == 1 else f"{self.layers}-layer circular ring"
 
     @property
     def has_double_mirror_symmetry(self) -> bool:
-        return True
+        return self.layers == 1
 
     def _centre(self) -> complex:
         # walking from A with tangent -E2, the centre lies R0 to the left (towards -E3)
@@ -531,7 +539,34 @@ class CircleRing(Ring):
 
     @cached_property
     def segments(self) -> tuple[Segment, ...]:
-        return (Segment(2.0 * math.pi * self.R0, 1.0 / self.R0, SegmentKind.ARC),)
+        return (Segment(2.0 * math.pi * self.R0, 1.0 / self.R0, SegmentKind.ARC),) * self.layers
+
+    @cached_property
+    def area(self) -> float:
+        """Area enclosed by one layer (m^2)."""
+        return math.pi * self.R0**2
+
+    def out_of_plane(self, s) -> np.ndarray:
+        return _layer_offset(s, self.length, self.layers, self.layer_offset)
+
+    @property
+    def loading_points(self) -> tuple[LoadingPoint, ...]:
+        return _coiled_loading(self, super().loading_points if self.layers == 1 else None)
+
+
+def _layer_offset(s, length: float, layers: int, gap: float) -> np.ndarray:
+    """Out-of-plane offset of coiled rings: ``gap (k - 1) / 2 (1 - cos(2 pi s / L))``."""
+    s = np.asarray(s, dtype=float)
+    return 0.5 * gap * (layers - 1) * (1.0 - np.cos(2.0 * math.pi * s / length))
+
+
+def _coiled_loading(ring, single):
+    if ring.layers == 1:
+        return single
+    if ring.layers == 2:
+        # SPEC 2: corner A of both layers, same tangent, opposite senses
+        return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * ring.length, 1))
+    raise ValueError(f"no default loading for {ring.layers} layers; give the loading points explicitly")
 
 
 @dataclass(frozen=True)
@@ -602,19 +637,13 @@ class CoiledPolygonRing(Ring):
         return self.base.area
 
     def out_of_plane(self, s) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
-        amplitude = 0.5 * self.layer_offset * (self.layers - 1)
-        return amplitude * (1.0 - np.cos(2.0 * math.pi * s / self.length))
+        return _layer_offset(s, self.length, self.layers, self.layer_offset)
 
     @property
     def loading_points(self) -> tuple[LoadingPoint, ...]:
         """Single layer: ``A`` and ``B``. Two layers: corner ``A`` of both layers (SPEC 2),
         which coincide with the same tangent and turn in opposite senses."""
-        if self.layers == 1:
-            return self.base.loading_points
-        if self.layers == 2:
-            return (LoadingPoint(0.0, -1), LoadingPoint(0.5 * self.length, 1))
-        raise ValueError(f"no default loading for {self.layers} layers; give the loading points explicitly")
+        return _coiled_loading(self, self.base.loading_points if self.layers == 1 else None)
 
 
 @dataclass(frozen=True)
@@ -631,7 +660,7 @@ class ArcChainRing(Ring):
         Normalization length in m (results are reported in units of ``R0``).
     loading
         Loading points (arc length from the chain start in m, sense); default: the chain
-        start and the point half-way round, both with sense ``-1`` (needs ``symmetric``).
+        start and the point half-way round, both with sense ``-1``.
     symmetric
         Declares that the ring has two mirror axes through ``s = 0, L/2`` and
         ``s = L/4, 3L/4`` (then the symmetric rod model applies).

@@ -16,7 +16,7 @@ import numpy as np
 from .analysis import FoldSummary
 from .results import FoldResult
 
-__all__ = ["summary_to_json", "write_curves_csv", "write_summary_json"]
+__all__ = ["load_result", "save_result", "spec_key", "summary_to_json", "write_curves_csv", "write_summary_json"]
 
 
 def _clean(value):
@@ -62,3 +62,44 @@ def write_curves_csv(result: FoldResult, path: str | Path) -> Path:
             w.writerow([f"{row[0]:.10g}", f"{row[1]:.10g}", f"{row[2]:.10g}", f"{row[3]:.10g}",
                         f"{row[4]:.10g}", int(row[5]), f"{row[6]:.3g}"])
     return path
+
+
+def spec_key(*specs) -> str:
+    """A stable hex key for a set of specifications (ring, section, material, model, options...).
+
+    Built from the specifications' ``repr`` (frozen dataclasses and enums print all their
+    fields) and the package version, so a cached result is reused only for the same
+    inputs computed by the same version.
+    """
+    import hashlib
+
+    from . import __version__
+
+    text = "|".join([__version__] + [repr(s) for s in specs])
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def save_result(result: FoldResult, path: str | Path) -> Path:
+    """Store a :class:`FoldResult` (pickle, written atomically: a crash leaves no partial file)."""
+    import os
+    import pickle
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "wb") as fh:
+        pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)
+    return path
+
+
+def load_result(path: str | Path) -> FoldResult:
+    """Read a result written by :func:`save_result` (only load files you wrote yourself)."""
+    import pickle
+
+    with Path(path).open("rb") as fh:
+        result = pickle.load(fh)
+    if not isinstance(result, FoldResult):
+        raise ValueError(f"{path} does not hold a FoldResult")
+    return result

@@ -46,7 +46,8 @@ class DEROptions:
         ``EA R0^2 / GJ`` for extension and shear; ``None`` uses the section's ``E t h``.
     perturbation
         Amplitude, in ``1 / R0``, of a symmetry-breaking imperfection
-        ``perturbation * sin(2 pi s / L_ring)`` added to the natural in-plane curvature
+        ``perturbation * sin(2 pi s / L_ring + pi / 4)`` added to the natural in-plane
+        curvature (the phase breaks both mirrors and the half-turn symmetry)
         (0: a perfect ring; small values such as 1e-3 let asymmetric paths be found).
     stability
         Compute the lowest eigenvalues of the constrained Hessian at every path point.
@@ -147,19 +148,26 @@ def _mesh(ring: Ring, n_target: int, max_turning: float) -> tuple[np.ndarray, li
     kappa = ring.natural_curvature(mids)
     turn = np.abs(kappa * pieces_len)
 
+    nb = len(breaks)
+    end_load = np.roll(is_load, -1)
+    touches = is_load | end_load
+
     def count(h):
         return np.maximum(1, np.maximum(np.ceil(pieces_len / h), np.ceil(turn / max_turning))).astype(int)
+
+    def produced(n):
+        m = np.maximum(1, n - touches)
+        return int(np.sum(m + end_load))
 
     lo, hi = 1e-6 * L, L
     for _ in range(60):  # bisection on the spacing to meet the node target
         h = math.sqrt(lo * hi)
-        if count(h).sum() > n_target:
+        if produced(count(h)) >= n_target:
             lo = h
         else:
             hi = h
     n_per = count(lo)  # at least the target number of nodes
     delta = {}
-    nb = len(breaks)
     for k in range(nb):
         if is_load[k]:
             # the centred edge takes the finer of the two neighbouring spacings
@@ -239,7 +247,7 @@ class DiscreteRingProblem:
         Kbar = K.vertex_curvatures(Qbar, wrap)
         if options.perturbation:
             Kbar = Kbar.copy()
-            Kbar[:, 0] += options.perturbation * self.lvor * np.sin(2 * math.pi * s_nodes / ring.length)
+            Kbar[:, 0] += options.perturbation * self.lvor * np.sin(2 * math.pi * s_nodes / ring.length + 0.25 * math.pi)
         self.Kbar = Kbar
         self.stiff = np.array([self.alpha, self.beta, 1.0])
         self.k_s = float(stretch_stiffness)
