@@ -247,5 +247,12 @@ from .fe.cli import compare, fe  # noqa: E402
 main.add_command(fe)
 main.add_command(compare)
 
+from .sweep_cli import design_map, inverse, sweep  # noqa: E402
+
+main.add_command(sweep)
+main.add_command(inverse)
+main.add_command(design_map)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
