@@ -234,7 +234,8 @@ def test_empty_path_is_refused(straight):
     import dataclasses
 
     empty_path = dataclasses.replace(straight.path, **{f.name: getattr(straight.path, f.name)[:0]
-                                                       for f in dataclasses.fields(straight.path)})
+                                                       for f in dataclasses.fields(straight.path)
+                                                       if getattr(straight.path, f.name) is not None})
     empty = dataclasses.replace(straight, path=empty_path)
     with pytest.raises(ValueError, match="empty path"):
         plotting.plot_moment(empty)

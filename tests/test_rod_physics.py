@@ -174,20 +174,35 @@ def test_force_free_solution_satisfies_literal_conditions_and_rank_loss(folded):
     st = result.stiffness
     literal = QuarterRodProblem(result.ring, st.alpha, st.beta, RodOptions(symmetric_end=SymmetricEnd.LITERAL))
     free = QuarterRodProblem(result.ring, st.alpha, st.beta)
+    from ringfold.continuation import newton
+
+    X = result.model_data["unknowns"]
     # N = 0 solutions satisfy the literal SPEC 3 conditions too (same unknowns, same mesh)
-    from ringfold.continuation import continue_branch
-    br = continue_branch(free, free.deployed_guess(), 0.0, math.pi)
-    conds = []
-    for x, th in zip(br.x, br.lam):
-        ev = literal.evaluate(x, th)
-        assert np.abs(ev.residual).max() < 1e-9
-        phi = 2 * math.atan2(x[12], x[9])  # rotation of the section at S about the tangent
-        conds.append((abs(phi - math.pi / 2), np.linalg.cond(ev.jac_x)))
-    conds.sort()
-    # SPEC 7: the literal Jacobian loses rank where the section at S has turned 90 degrees
-    near, far = conds[0][1], np.median([c for _, c in conds])
-    assert conds[0][0] < 0.05
-    assert near > 30 * far
+    for x, th in zip(X, result.path.theta):
+        assert np.abs(literal.evaluate(x, th).residual).max() < 1e-9
+    phi = 2 * np.arctan2(X[:, 12], X[:, 9])  # rotation of the section at S about its tangent
+    i = int(np.flatnonzero(np.diff(np.sign(phi - math.pi / 2)))[0])
+
+    def solution(theta, guess):
+        out = newton(free, guess, theta, tolerance=1e-12)
+        assert out.converged
+        return out.x
+
+    # locate the path point where the section at S has turned by exactly 90 degrees
+    lo, hi, x = result.path.theta[i], result.path.theta[i + 1], X[i]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        x = solution(mid, x)
+        if 2 * math.atan2(x[12], x[9]) < math.pi / 2:
+            lo = mid
+        else:
+            hi = mid
+    cond_90 = np.linalg.cond(literal.evaluate(x, mid).jac_x)
+    cond_ref = np.linalg.cond(literal.evaluate(X[5], result.path.theta[5]).jac_x)
+    # SPEC 7: the literal Jacobian loses rank there (finite only through the bisection's
+    # 1e-12 bracket); the force-free conditions stay regular
+    assert cond_90 > 1e6 * cond_ref
+    assert np.linalg.cond(free.evaluate(x, mid).jac_x) < 1e3 * cond_ref
 
 
 @pytest.mark.slow

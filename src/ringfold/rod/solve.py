@@ -16,21 +16,12 @@ import numpy as np
 from ..continuation import Branch, ContinuationSettings, continue_branch
 from ..continuation import Status as ContinuationStatus
 from ..geometry import Ring
+from ..rotations import frames_from_quaternions
 from ..results import FoldPath, FoldResult, FoldStatus, Loading, Model
 from ..section import Material, Section, Stiffness
 from .model import QuarterRodProblem, RodOptions
 
 __all__ = ["solve"]
-
-
-def _frames_from_quaternions(q: np.ndarray) -> np.ndarray:
-    """Rows ``e1, e2, e3`` of SPEC 3's rotation matrix for quaternions ``q`` (..., 4)."""
-    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    F = np.empty(q.shape[:-1] + (3, 3))
-    F[..., 0, :] = 2 * np.stack([q0**2 + q1**2 - 0.5, q1 * q2 + q0 * q3, q1 * q3 - q0 * q2], axis=-1)
-    F[..., 1, :] = 2 * np.stack([q1 * q2 - q0 * q3, q0**2 + q2**2 - 0.5, q2 * q3 + q0 * q1], axis=-1)
-    F[..., 2, :] = 2 * np.stack([q1 * q3 + q0 * q2, q2 * q3 - q0 * q1, q0**2 + q3**2 - 0.5], axis=-1)
-    return F
 
 
 def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
@@ -61,7 +52,7 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
     y = states[:, keep]
     p = y[..., 6:9]
     k = y[..., 3:6]
-    F = _frames_from_quaternions(y[..., 9:13])
+    F = frames_from_quaternions(y[..., 9:13])
     Lq = s_q[-1]
     mirror2 = np.array([1.0, -1.0, 1.0])
     mirror3 = np.array([1.0, 1.0, -1.0])
