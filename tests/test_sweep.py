@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from ringfold.analysis import summarize
 from ringfold.cli import main
 from ringfold.geometry import admissible_curvature_range
-from ringfold.sweep import (Design, GridSpace, RandomSpace, SweepSettings, design_key, evaluate_design, fast_summary,
+from ringfold.sweep import (Design, GridSpace, RandomSpace, design_key, evaluate_design, fast_summary,
                             load_store, parse_axis, parts_folder, read_parts, run_sweep, space_from_dict,
                             space_from_file)
 
