@@ -27,12 +27,13 @@ store and not journaled, so the next run retries it); ``message`` says why.
 
 Summary modes (:class:`SummaryMode`). ``FULL`` stores :func:`ringfold.analysis.summarize`.
 ``FAST`` (the default, for throughput) computes the same quantities with the same
-functions, except that the folded outline used for the packing ratio (and the turning
-number) is the chain through the configuration's nodes instead of
-:func:`~ringfold.analysis.summarize`'s cubic-Hermite resampling with 4 pieces per node
-interval: the filled area then carries the second-order error of the node chords (below
-0.5 % of the packing ratio at the default meshes, see ``tests/test_sweep.py``) and costs
-about a fifth. All other fields are identical to ``summarize``'s.
+functions except the filled area behind the packing ratio (and the outline's turning
+number): the outline is the chain through the configuration's nodes instead of
+``summarize``'s cubic-Hermite resampling with 4 pieces per node interval (the area then
+carries the second-order error of the node chords: below 0.5 % of the packing ratio on
+the hexagons at the rod model's mesh, see ``tests/test_sweep.py``), and the disjoint faces
+of the noded outline are summed instead of unioned (:func:`filled_area_summed`; ~1e-8
+relative). Together about a tenth of the cost. All other fields are ``summarize``'s.
 
 What this module does not do: distribute work (that is :mod:`ringfold.sweep_backend`, the
 only module that imports Dask), draw maps (:mod:`ringfold.design_maps`) or search
@@ -73,6 +74,7 @@ __all__ = [
     "design_specs",
     "evaluate_design",
     "fast_summary",
+    "filled_area_summed",
     "folded_side_curvature",
     "load_store",
     "parse_axis",
@@ -542,13 +544,51 @@ def folded_side_curvature(result, index: int = -1) -> tuple[float, float, float]
     return float(np.mean(k1)), float(np.max(k1) - np.min(k1)), float(np.max(np.abs(k1)) / offset)
 
 
+def filled_area_summed(points2d: np.ndarray) -> float:
+    """:func:`ringfold.shape.filled_area` with its last union replaced by a sum.
+
+    The faces that ``polygonize`` makes of the noded outline have disjoint interiors, so
+    the area of the union of the faces with nonzero winding number is the sum of their
+    areas (SPEC 7's trap is summing *loop* areas, which overlap; faces do not). The final
+    ``unary_union`` costs about 80 % of ``filled_area`` on folded rings; the sum differs
+    from it by the snapping grid's perturbation (``1e-7`` of the diagonal: ~1e-8 of the
+    area). Everything before that step is ``filled_area``'s own code path.
+    """
+    import shapely
+
+    from . import shape
+
+    pts = shape._drop_repeated(np.asarray(points2d, dtype=np.float64))
+    if len(pts) < 3:
+        return 0.0
+    diag = shape._bbox_diagonal(pts)
+    if diag == 0.0:
+        return 0.0
+    line = shapely.LineString(np.vstack([pts, pts[:1]]))
+    if shapely.is_simple(line):
+        return abs(shape._signed_area(pts))
+    grid = shape._GRID_RTOL * diag
+    snapped = shapely.set_precision(line, grid)
+    snapped_pts = shape._drop_repeated(shapely.get_coordinates(snapped)[:-1], rtol=0.0)
+    if snapped.is_empty or len(snapped_pts) < 3:
+        return 0.0
+    noded = shapely.unary_union(snapped, grid_size=grid)
+    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
+    faces = faces[shapely.area(faces) > 0.0] if len(faces) else faces
+    if len(faces) == 0:
+        return 0.0
+    wn = shape._winding_numbers(snapped_pts, shapely.get_coordinates(shapely.point_on_surface(faces)))
+    return float(np.sum(shapely.area(faces[wn != 0])))
+
+
 def fast_summary(result, outline_subdivisions: int = 1) -> dict:
     """The fields of :func:`ringfold.analysis.summarize` (as in ``to_dict()``), faster.
 
-    Identical to ``summarize`` except the outline of the folded shape: the configuration
-    resampled with ``outline_subdivisions`` pieces per node interval (1: the nodes
-    themselves; ``summarize`` uses :data:`ringfold.analysis.OUTLINE_SUBDIVISIONS` = 4, and
-    with that value this function reproduces its packing ratio exactly).
+    Identical to ``summarize`` except the filled area behind the packing ratio: the
+    outline is the configuration resampled with ``outline_subdivisions`` pieces per node
+    interval (1: the nodes themselves; ``summarize`` uses
+    :data:`ringfold.analysis.OUTLINE_SUBDIVISIONS` = 4), and the area is
+    :func:`filled_area_summed` (a sum of disjoint faces instead of their union).
     """
     from . import analysis, shape
     from .analysis import FoldState
@@ -568,7 +608,7 @@ def fast_summary(result, outline_subdivisions: int = 1) -> dict:
         outline = shape.project_to_plane(conf.resampled(outline_subdivisions))
         turning = float(shape.turning_number(outline))
         loops = int(round(abs(turning)))
-        packing = shape.filled_area(outline) / result.ring.area
+        packing = filled_area_summed(outline) / result.ring.area
         planarity = shape.planarity(pts)
         _, _, ratio = folded_side_curvature(result)
         straight = bool(ratio <= analysis.STRAIGHT_SIDE_TOLERANCE) if math.isfinite(ratio) else False
