@@ -10,7 +10,8 @@ coloured markers. Designs whose fold failed or was rejected are marked with a cr
 
 Like :mod:`ringfold.plotting`, figures are bare :class:`matplotlib.figure.Figure` objects
 (no pyplot state, works headless), and every artist that carries data has a ``gid``:
-``"map-<quantity>"``, ``"region-inverts"``, ``"region-unfoldable"``, ``"failed"``. This
+``"map-<quantity>"``, ``"region-inverts"``, ``"region-unfoldable"`` (and their
+``"-outline"``), ``"straight-sides"``, ``"failed"``. This
 module and :mod:`ringfold.plotting` are the only ones that import matplotlib.
 """
 
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import matplotlib.figure
 import numpy as np
+from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Patch
 
@@ -208,6 +210,11 @@ def _curve(ax, ds, x, q, states, failed):
     if q != "state":
         v = _values(ds, q, states)[order]
         ax.plot(xs, v, "-", color="k", marker=".", markersize=3, gid=f"map-{q}")
+        straight = np.asarray(ds["straight_sides"].values, dtype=bool)[order] & (st == "foldable")
+        if straight.any():
+            ax.plot(xs[straight], v[straight], "o", markerfacecolor="none", markeredgecolor="#377eb8",
+                    markersize=6, linestyle="none", gid="straight-sides", label="straight folded sides")
+            ax.legend(loc="best", fontsize="small", frameon=False)
         ax.set_ylabel(_label(q))
         fx = failed[order]
         if fx.any():
@@ -243,14 +250,30 @@ def _heat(ax, ds, x, y, q, states, failed, grid):
                 # hatch the cells of this class and outline the region (cell-exact, not smoothed)
                 ax.pcolor(ex, ey, np.ma.masked_where(mask == 0, mask), hatch=hatch, facecolor="none",
                           edgecolor=STATE_COLOURS[s], linewidth=0.0, gid=f"region-{s}")
-                if len(ux) > 1 and len(uy) > 1:
-                    ax.contour(ux, uy, mask, levels=[0.5], colors=[STATE_COLOURS[s]], linewidths=1.5)
+                ax.add_collection(LineCollection(_cell_boundaries(ex, ey, mask > 0), colors=STATE_COLOURS[s],
+                                                 linewidths=1.5, gid=f"region-{s}-outline"))
     fx = failed
     if fx.any():
         ax.plot(ux[ix[fx]], uy[iy[fx]], "x", color="k", gid="failed")
     ax.set_xlabel(_label(x))
     ax.set_ylabel(_label(y))
     ax.set_title(_label(q))
+
+
+def _cell_boundaries(ex: np.ndarray, ey: np.ndarray, mask: np.ndarray) -> list:
+    """Edges of the cells of ``mask`` (rows along y) that border a cell outside it or the grid."""
+    padded = np.pad(mask, 1, constant_values=False)
+    segments = []
+    rows, cols = mask.shape
+    for i in range(rows):
+        for j in range(cols + 1):  # vertical edges x = ex[j]
+            if padded[i + 1, j] != padded[i + 1, j + 1]:
+                segments.append([(ex[j], ey[i]), (ex[j], ey[i + 1])])
+    for i in range(rows + 1):      # horizontal edges y = ey[i]
+        for j in range(cols):
+            if padded[i, j + 1] != padded[i + 1, j + 1]:
+                segments.append([(ex[j], ey[i]), (ex[j + 1], ey[i])])
+    return segments
 
 
 def _scatter(ax, ds, x, y, q, states, failed):

@@ -92,6 +92,11 @@ __all__ = [
 DESIGN_PARAMETERS = ("sides", "layers", "curvature", "curvature_fraction", "corner_ratio", "aspect", "nu", "model")
 
 
+#: Part of every journal key: bump it when what a stored record means changes (a field's
+#: definition, the fast summary's algorithm), so journals of older sweeps are not reused.
+SUMMARY_REVISION = "r1"
+
+
 class SummaryMode(enum.Enum):
     """Which summary a sweep stores (see the module docstring)."""
 
@@ -267,7 +272,7 @@ def design_key(design: Design, settings: SweepSettings = SweepSettings()) -> str
     """
     from .io import spec_key
 
-    tag = f"summary={settings.summary.value}"
+    tag = f"summary={settings.summary.value}/{SUMMARY_REVISION}"
     try:
         return spec_key(*design_specs(design, settings), tag)
     except ValueError:
