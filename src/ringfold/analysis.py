@@ -239,7 +239,10 @@ def unloaded_equilibria(result: FoldResult) -> list[Equilibrium]:
         i = min(int(np.searchsorted(p.theta, th)), len(p) - 1)
         U = float(np.interp(th, p.theta[max(i - 1, 0):i + 1], p.energy_bar[max(i - 1, 0):i + 1])) if i > 0 else float(p.energy_bar[0])
         eqs.append(Equilibrium(th, U, direction > 0))
-    if len(p) > 1 and abs(p.moment_bar[-1]) <= tol:
+    # the moment at the end vanishes to the discretization error of the model (the
+    # full-ring model leaves ~1e-6 of the peak); 1e-3 of the peak separates that from a
+    # ring still held by a moment
+    if len(p) > 1 and abs(p.moment_bar[-1]) <= 1e3 * tol:
         # energy falling into the end (M < 0 just before) makes it a minimum
         before = p.moment_bar[-2]
         eqs.append(Equilibrium(float(p.theta[-1]), float(p.energy_bar[-1]), bool(before < 0.0)))

@@ -32,6 +32,12 @@ from . import _kernels as K
 
 __all__ = ["DEROptions", "DiscreteRingProblem"]
 
+#: Gauge stiffness per edge, in units of ``k_s l_j``. The bending and twisting energy is
+#: homogeneous in the quaternion norms, so a residual norm error ``delta`` biases it by
+#: ``~2 delta``; ``delta`` falls like ``1 / GAUGE_FACTOR`` (about 2e-5 at 1), while the
+#: Jacobian's conditioning grows with it.
+GAUGE_FACTOR = 10.0
+
 
 @dataclass(frozen=True)
 class DEROptions:
@@ -202,7 +208,7 @@ class DiscreteRingProblem:
         self.Kbar = Kbar
         self.stiff = np.array([self.alpha, self.beta, 1.0])
         self.k_s = float(stretch_stiffness)
-        self.k_n = self.k_s * ell
+        self.k_n = GAUGE_FACTOR * self.k_s * ell
         self.loading_edges = loading_edges
         self.senses = [lp.sense for lp in ring.loading_points]
         # prescribed DOFs: node 0's position, the loading edges' quaternions
