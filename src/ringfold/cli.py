@@ -254,5 +254,9 @@ main.add_command(inverse)
 main.add_command(design_map)
 
 
+from .study_cli import export, study  # noqa: E402
+main.add_command(study); main.add_command(export)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
