@@ -19,7 +19,8 @@ forced to 1 before numpy/numba load, here and in the Dask workers, which inherit
   state: submission to the last journaled design. The cluster's start-up and warm-up are
   reported separately, and so is the rate with them included;
 - each run writes a fresh store (nothing reused); the consolidation into NetCDF at the end
-  is timed separately (``store``).
+  is timed separately (``store``); the per-design fold and summary times (medians of the
+  stored ``wall_seconds`` and ``summary_seconds``) show where a design's time goes.
 
 Rates are designs per second over the evaluation phase; the best and the median of
 ``--repeats`` runs are printed (the machine may be shared). The script reports and never
@@ -63,9 +64,12 @@ def _run(space, settings, backend, client=None):
         t0 = time.perf_counter()
         out = run_sweep(space, Path(tmp) / "bench.nc", settings=settings, backend=backend, scheduler=client)
         total = time.perf_counter() - t0
-    ok = int((out.dataset.status.values == "completed").sum())
+    ds = out.dataset
+    ok = int((ds.status.values == "completed").sum())
     return {"designs": out.computed, "completed": ok, "seconds": out.seconds, "rate": out.computed / out.seconds,
-            "store_seconds": total - out.seconds}
+            "store_seconds": total - out.seconds,
+            "fold_ms_median": 1e3 * float(statistics.median(ds.wall_seconds.values)),
+            "summary_ms_median": 1e3 * float(statistics.median(ds.summary_seconds.values))}
 
 
 def _summary(runs):
@@ -132,7 +136,9 @@ def main() -> None:
               f" {r['local_cluster_2']['median']:7.2f} (max {r['local_cluster_2']['best']:5.2f})"
               f" {r['speedup_median']:8.2f}x {r['rate_with_startup']:11.2f}")
         comp = r["serial"]["runs"][0]["completed"]
-        print(f"{'':34s} completed {comp}/{n}; store consolidation "
+        per = r["serial"]["runs"][0]
+        print(f"{'':34s} completed {comp}/{n}; per design (serial, median): fold {per['fold_ms_median']:.1f} ms, "
+              f"summary {per['summary_ms_median']:.1f} ms; store consolidation "
               f"{statistics.median(x['store_seconds'] for x in r['local_cluster_2']['runs']):.2f} s")
     target = report["results"]["rod"]["local_cluster_2"]["best"]
     print(f"target >= 20 rod designs/s on 2 cores: {'met' if target >= 20 else 'not met'} (best {target:.1f})")

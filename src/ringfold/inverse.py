@@ -299,12 +299,10 @@ class CurvatureSearch:
             return StraightLine(math.nan, predicted, math.nan, math.nan, (lo, hi), False, len(self.evaluations) - n0,
                                 band, bracket)
         a, b, loops = bracket
-        failures = []
 
         def f(c):
             ev = self.evaluate(c)
             if not ev.folded or ev.loops != loops:
-                failures.append(ev)
                 raise _NotFolded(ev)
             return ev.side_curvature_bar
 
@@ -320,7 +318,7 @@ class CurvatureSearch:
         offset = 4.0 * math.pi / ring_length_bar(self.sides, root, self.layers, self.corner_ratio, self.settings.size)
         # a sign change across a jump (not a root) leaves |f| large where Brent stops
         continuous = abs(at_root.side_curvature_bar) <= 0.05 * offset
-        msg = (f"Brent: {info.iterations} iterations, {info.function_calls} calls; scan bracket "
+        msg = (f"Brent: {info.iterations} iterations, {info.function_calls} calls; {start} bracket "
                f"[{a.curvature:.5f}, {b.curvature:.5f}] on the {loops}-loop branch")
         if not continuous:
             msg = (f"the folded side curvature jumps across c = {root:.5f} ({at_root.side_curvature_bar:.4f} there): "
