@@ -76,6 +76,22 @@ def test_read_binary_frd(tmp_path, nodes):
     assert np.allclose(disp, U, rtol=1e-7, atol=0)                      # floats: 7 digits
 
 
+def test_read_truncated_files_keeps_the_complete_blocks(tmp_path, nodes):
+    # a run stopped by its timeout leaves files cut in the middle of a record
+    ids, X, U = nodes
+    out = _frd_header(len(ids), 3) + b"".join(struct.pack("<i3d", int(i), *x) for i, x in zip(ids, X))
+    for t, u in zip((0.5, 1.0), U):
+        out += _result_header(t, len(ids), 2) + b"".join(struct.pack("<i3f", int(i), *v) for i, v in zip(ids, u))
+    path = tmp_path / "cut.frd"
+    path.write_bytes(out[:-10])
+    _, _, times, disp = read_frd_displacements(path)
+    assert np.array_equal(times, [0.5]) and np.allclose(disp[0], U[0], rtol=1e-7)
+    dat = tmp_path / "cut.dat"
+    dat.write_text("\n total internal energy for set ERING and time  0.1000000E+00\n\n        2.155006E+01\n"
+                   "\n total internal energy for set ERING and time  0.2000000E+00\n")
+    assert np.array_equal(read_dat_totals(dat)[("internal", "ERING")][0], [0.1])
+
+
 def test_read_dat_and_sta(tmp_path):
     dat = tmp_path / "r.dat"
     dat.write_text("\n total internal energy for set ERING and time  0.1000000E+00\n\n        2.155006E+01\n"

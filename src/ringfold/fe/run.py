@@ -227,7 +227,10 @@ def read_dat_totals(path: str | os.PathLike) -> dict[tuple[str, str], tuple[np.n
             j = i + 1
             while j < len(lines) and not lines[j].strip():
                 j += 1
-            value = float(lines[j].split()[0])
+            try:
+                value = float(lines[j].split()[0])
+            except (IndexError, ValueError):  # a run stopped while writing: drop the last entry
+                break
             times, values = out.setdefault((kind, name), ([], []))
             times.append(t)
             values.append(value)
@@ -279,6 +282,8 @@ class _Cursor:
 
     def array(self, dtype, count: int) -> np.ndarray:
         dtype = np.dtype(dtype)
+        if self.pos + dtype.itemsize * count > len(self.data):
+            raise EOFError("truncated .frd record")
         out = np.frombuffer(self.data, dtype=dtype, count=count, offset=self.pos)
         self.pos += dtype.itemsize * count
         return out
@@ -305,11 +310,26 @@ def read_frd_displacements(path: str | os.PathLike):
         Displacements of the nodes in ``ids`` order (nodes absent from a block: NaN).
     """
     cur = _Cursor(Path(path).read_bytes())
+    try:
+        _read_frd_blocks(cur, state := {})
+    except EOFError:  # a run stopped while writing: keep the complete blocks
+        pass
+    ids, coords, times, blocks = state["ids"], state["coords"], state["times"], state["blocks"]
+    if not len(ids):
+        raise ValueError(f"{path}: no node block found (is it a .frd file written by ccx?)")
+    disp = np.array(blocks) if blocks else np.zeros((0, len(ids), 3))
+    return ids, coords, np.array(times), disp
+
+
+def _read_frd_blocks(cur: _Cursor, state: dict) -> None:
+    """Parse the blocks of a ``.frd`` file into ``state`` (kept up to date, so that what was
+    complete survives an EOFError from a file cut short by a stopped run)."""
     ids = np.zeros(0, dtype=int)
     coords = np.zeros((0, 3))
     index: dict[int, int] = {}
     times: list[float] = []
     blocks: list[np.ndarray] = []
+    state.update(ids=ids, coords=coords, times=times, blocks=blocks)
     current_time = float("nan")
     while (line := cur.line()) is not None:
         if line.startswith("    2C"):  # nodes: count, then format (1 ASCII, 3 binary doubles)
@@ -317,12 +337,14 @@ def read_frd_displacements(path: str | os.PathLike):
             if fmt == 3:
                 rec = cur.array(np.dtype([("id", "<i4"), ("x", "<f8", 3)]), count)
                 ids, coords = rec["id"].astype(int), rec["x"].astype(float)
+                state.update(ids=ids, coords=coords)
             else:
                 rows = []
-                while not (row := cur.line()).startswith(" -3"):
-                    rows.append((int(row[3:13]), _frd_floats(row, 13, 3)))
+                while not _ends(row := cur.line()):
+                    rows.append(_parsed(cur, lambda r=row: (int(r[3:13]), _frd_floats(r, 13, 3))))
                 ids = np.array([r[0] for r in rows], dtype=int)
                 coords = np.array([r[1] for r in rows], dtype=float).reshape(-1, 3)
+                state.update(ids=ids, coords=coords)
             index = {int(n): k for k, n in enumerate(ids)}
         elif line.startswith("    3C"):  # elements: skipped (format 1 ASCII, 2 binary)
             count, fmt = int(line[24:36]), int(line.split()[-1])
@@ -331,16 +353,18 @@ def read_frd_displacements(path: str | os.PathLike):
                     head = cur.array("<i4", 4)
                     cur.array("<i4", _FRD_ELEMENT_NODES[int(head[1])])
             else:
-                while not cur.line().startswith(" -3"):
+                while not _ends(cur.line()):
                     pass
         elif line.startswith("  100CL"):  # result block: time in columns 13-24, node count, format
             current_time = float(line[12:24])
             count, fmt = int(line[24:36]), int(line.split()[-1])
             name_line = cur.line()
+            if name_line is None:
+                raise EOFError("truncated .frd result header")
             name = name_line[5:13].strip()
             ncomp = 0
             mark = cur.pos
-            while (comp := cur.line()).startswith(" -5"):
+            while (comp := cur.line()) is not None and comp.startswith(" -5"):
                 ncomp += 0 if "ALL" in comp[5:13] else 1
                 mark = cur.pos
             cur.pos = mark  # the line after the last component belongs to the data
@@ -350,13 +374,27 @@ def read_frd_displacements(path: str | os.PathLike):
                 if name == "DISP":
                     data[[index[int(n)] for n in rec["id"]]] = rec["v"][:, :3]
             else:
-                while not (row := cur.line()).startswith(" -3"):
+                while not _ends(row := cur.line()):
                     if name == "DISP" and row.startswith(" -1"):
-                        data[index[int(row[3:13])]] = _frd_floats(row, 13, 3)
+                        k, v = _parsed(cur, lambda r=row: (index[int(r[3:13])], _frd_floats(r, 13, 3)))
+                        data[k] = v
             if name == "DISP":
                 times.append(current_time)
                 blocks.append(data)
-    if not len(ids):
-        raise ValueError(f"{path}: no node block found (is it a .frd file written by ccx?)")
-    disp = np.array(blocks) if blocks else np.zeros((0, len(ids), 3))
-    return ids, coords, np.array(times), disp
+
+
+def _parsed(cur: _Cursor, parse):
+    """``parse()``; a malformed last line of the file is a truncation (EOFError), elsewhere an error."""
+    try:
+        return parse()
+    except ValueError:
+        if cur.pos >= len(cur.data):
+            raise EOFError("truncated .frd line") from None
+        raise
+
+
+def _ends(row: str | None) -> bool:
+    """End of an ASCII block (`` -3``); a truncated file ends the block too (EOFError)."""
+    if row is None:
+        raise EOFError("truncated .frd block")
+    return row.startswith(" -3")

@@ -291,7 +291,9 @@ def _result_from_files(ring, section, material, loading, options: FEOptions, sti
     t = np.concatenate([[0.0], t_u[:n]])
     theta = deck.theta_end * t / T
     energy_bar = np.concatenate([[0.0], U[:n]]) * energy_scale
-    kinetic_bar = np.concatenate([[0.0], K[:n]]) * energy_scale if len(K) >= n else np.full(n + 1, np.nan)
+    K_n = np.full(n, np.nan)  # a stopped run may have printed one kinetic energy fewer
+    K_n[:min(len(K), n)] = K[:n]
+    kinetic_bar = np.concatenate([[0.0], K_n]) * energy_scale
     # configurations: reference (flat) state first, then each increment
     if len(ref):
         corners = _corner_map(mesh, section, ref)
