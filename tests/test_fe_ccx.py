@@ -183,19 +183,30 @@ def test_fe_export_command_writes_a_calibrated_deck(tmp_path):
 
 
 @pytest.mark.slow
-def test_full_ring_option_agrees_with_the_half(concave):
-    """The full ring has no imposed symmetry (A fixed, B free); a short fold (to theta = 0.2,
-    four increments, to keep CI short) must give the half model's energies."""
+@pytest.mark.parametrize("part", [ModelPart.FULL, ModelPart.QUARTER])
+def test_other_model_parts_against_the_half(concave, part):
+    """Short folds (to theta = 0.2 in four increments, about 10 s each) of the full ring (no
+    symmetry imposed: A fixed, B free) and of the quarter (both mirror planes, a rigid knot
+    at S) against the half model's energy curve."""
     from scipy.interpolate import CubicHermiteSpline
 
     from ringfold.results import Loading
 
     result, _, _ = concave
-    options = FEOptions(element_size=20e-3, increments=4, initial_increments=4, part=ModelPart.FULL)
-    full = solve(result.ring, loading=Loading(theta_end=0.2), options=options)
-    assert full.status is FoldStatus.COMPLETED, full.message
-    assert full.model_data["mesh"].element_count == 2 * result.model_data["mesh"].element_count
+    options = FEOptions(element_size=20e-3, increments=4, initial_increments=4, part=part)
+    other = solve(result.ring, loading=Loading(theta_end=0.2), options=options)
+    assert other.status is FoldStatus.COMPLETED, other.message
+    assert other.model_data["mesh"].element_count == result.model_data["mesh"].element_count * part.fraction / 0.5
     half = CubicHermiteSpline(result.path.theta, result.path.energy_bar, result.path.denergy_ds)
-    # same mesh, same equilibria: measured to 3e-6 on a fold to 0.4 rad; 1e-3 leaves room for
-    # the interpolation of the half model's path between its increments (pi/90 apart)
-    assert np.allclose(full.path.energy_bar[1:], half(full.path.theta[1:]), rtol=1e-3)
+    ratio = other.path.energy_bar[1:] / half(other.path.theta[1:])
+    if part is ModelPart.FULL:
+        # same mesh, same equilibria (the symmetric one is the one reached): measured 3e-6; 1e-3
+        # leaves room for the interpolation of the half model's path between its increments
+        assert np.allclose(ratio, 1.0, atol=1e-3)
+    else:
+        # the knot at S makes that section rigid, a constraint the half does not have: under
+        # prescribed rotations a constraint can only raise the strain energy (minimum potential
+        # energy), and here by little (measured +0.06 %)
+        assert np.all(ratio > 1.0) and np.all(ratio < 1.002)
+    # the reconstructed whole ring starts flat and on the deployed ring
+    assert np.allclose(other.points[0], result.ring.positions(other.node_s), atol=1e-9)
