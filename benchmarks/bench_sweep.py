@@ -18,6 +18,11 @@ forced to 1 before numpy/numba load, here and in the Dask workers, which inherit
   started beforehand and warmed up (one fold per worker), so the rate is the steady
   state: submission to the last journaled design. The cluster's start-up and warm-up are
   reported separately, and so is the rate with them included;
+- CPU time: for the serial loop this process's, for the cluster the workers' summed
+  ``time.process_time`` (the client's journaling is not in it), per design. On a shared
+  machine the wall-clock rates measure the contention as much as the code; the CPU time
+  per design is what the code costs, and ``2000 / (CPU ms per design)`` is the rate two
+  free cores would reach (printed as "2 free cores"; not a measurement);
 - each run writes a fresh store (nothing reused); the consolidation into NetCDF at the end
   is timed separately (``store``); the per-design fold and summary times (medians of the
   stored ``wall_seconds`` and ``summary_seconds``) show where a design's time goes.
@@ -59,15 +64,24 @@ def _load() -> str:
         return "n/a"
 
 
+def _cpu(client) -> float:
+    """CPU seconds used so far: by this process, or summed over the cluster's workers."""
+    if client is None:
+        return time.process_time()
+    return sum(client.run(time.process_time).values())
+
+
 def _run(space, settings, backend, client=None):
     with tempfile.TemporaryDirectory() as tmp:
+        cpu0 = _cpu(client)
         t0 = time.perf_counter()
         out = run_sweep(space, Path(tmp) / "bench.nc", settings=settings, backend=backend, scheduler=client)
         total = time.perf_counter() - t0
+        cpu = _cpu(client) - cpu0
     ds = out.dataset
     ok = int((ds.status.values == "completed").sum())
     return {"designs": out.computed, "completed": ok, "seconds": out.seconds, "rate": out.computed / out.seconds,
-            "store_seconds": total - out.seconds,
+            "store_seconds": total - out.seconds, "cpu_ms_per_design": 1e3 * cpu / out.computed,
             "fold_ms_median": 1e3 * float(statistics.median(ds.wall_seconds.values)),
             "summary_ms_median": 1e3 * float(statistics.median(ds.summary_seconds.values))}
 
@@ -140,8 +154,15 @@ def main() -> None:
         print(f"{'':34s} completed {comp}/{n}; per design (serial, median): fold {per['fold_ms_median']:.1f} ms, "
               f"summary {per['summary_ms_median']:.1f} ms; store consolidation "
               f"{statistics.median(x['store_seconds'] for x in r['local_cluster_2']['runs']):.2f} s")
+        cpu_s = min(x["cpu_ms_per_design"] for x in r["serial"]["runs"])
+        cpu_d = min(x["cpu_ms_per_design"] for x in r["local_cluster_2"]["runs"])
+        r["cpu_ms_per_design"] = {"serial": cpu_s, "workers": cpu_d}
+        print(f"{'':34s} CPU per design: serial {cpu_s:.1f} ms, on a worker {cpu_d:.1f} ms -> 2 free cores "
+              f"{2000 / cpu_d:.1f} designs/s, 1 free core {1000 / cpu_s:.1f} designs/s")
     target = report["results"]["rod"]["local_cluster_2"]["best"]
-    print(f"target >= 20 rod designs/s on 2 cores: {'met' if target >= 20 else 'not met'} (best {target:.1f})")
+    free = 2000 / report["results"]["rod"]["cpu_ms_per_design"]["workers"]
+    print(f"target >= 20 rod designs/s on 2 cores: {'met' if target >= 20 else 'not met'} as measured "
+          f"(best {target:.1f}); {'met' if free >= 20 else 'not met'} on two free cores ({free:.1f}, from CPU time)")
     if args.json:
         args.json.write_text(json.dumps(report, indent=2))
 
