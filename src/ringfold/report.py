@@ -527,6 +527,7 @@ class ReportFiles:
     summaries: Path
     figures: dict[str, Path] = field(default_factory=dict)
     animations: dict[str, Path] = field(default_factory=dict)
+    table: tuple[dict, ...] = ()  # the rows of :func:`study_table`
 
 
 def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: bool) -> ReportFiles:
@@ -613,7 +614,7 @@ def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: boo
     parts += ["</body>", "</html>"]
     html_path = out / "report.html"
     html_path.write_text("\n".join(parts), encoding="utf-8")
-    return ReportFiles(html_path, csv_path, md_path, summaries_path, figures, animations)
+    return ReportFiles(html_path, csv_path, md_path, summaries_path, figures, animations, tuple(rows))
 
 
 def write_reports(runs: Sequence[tuple[StudyRun, str | Path]], *, workers: int = 1, animations: bool = True,

@@ -52,21 +52,24 @@ def _fmt(v, spec=".4f") -> str:
     return format(v, spec)
 
 
-def _summary_lines(run) -> list[str]:
-    from .analysis import summarize
-
+def _summary_lines(run, rows) -> list[str]:
+    """A compact table of the report's rows (no analysis is run again)."""
     lines = [f"  {'ring':<16} {'model':<5} {'peak M_bar':>10} {'theta_peak':>10} {'U_bar(pi)':>9} "
              f"{'packing':>8} {'loops':>5}  class"]
+    by_case = {row["case"]: row for row in rows}
     for case in run.study.cases:
+        row = by_case[case.label]
         for model in case.models:
-            o = run.outcome(case.label, model)
-            if o is None or o.result is None:
-                lines.append(f"  {case.label:<16} {model.value:<5} failed: {o.error if o else 'not run'}")
+            m = model.value
+            if row.get(f"{m}_peak_moment") is None:
+                lines.append(f"  {case.label:<16} {m:<5} {row.get(f'{m}_status') or 'not run'}")
                 continue
-            s = summarize(o.result)
-            lines.append(f"  {case.label:<16} {model.value:<5} {_fmt(s.peak_moment):>10} {_fmt(s.theta_at_peak):>10} "
-                         f"{_fmt(s.energy_at_pi):>9} {_fmt(100 * s.packing_ratio, '.2f'):>7}% {s.loops:>5}  "
-                         f"{s.state.value}{'' if o.result.status.ok else ' (' + s.status + ')'}")
+            packing = row[f"{m}_packing_ratio"]
+            status = row[f"{m}_status"]
+            lines.append(f"  {case.label:<16} {m:<5} {_fmt(row[f'{m}_peak_moment']):>10} "
+                         f"{_fmt(row[f'{m}_theta_at_peak']):>10} {_fmt(row[f'{m}_energy_at_pi']):>9} "
+                         f"{_fmt(100 * packing, '.2f'):>7}% {row[f'{m}_loops']:>5}  {row[f'{m}_state']}"
+                         f"{'' if status == 'completed' else ' (' + status + ')'}")
     return lines
 
 
@@ -184,7 +187,7 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
         fold_seconds = sum(o.seconds for o in run.outcomes)
         click.echo(f"{run.study.name}: {len(run.outcomes)} folds ({computed} computed, {cached} cached, {bad} failed"
                    f"{f', {incomplete} incomplete' if incomplete else ''}; {fold_seconds:.1f} s of fold time)")
-        for line in _summary_lines(run):
+        for line in _summary_lines(run, files.table):
             click.echo(line)
         click.echo(f"  report  {files.html}")
         click.echo(f"  tables  {files.csv}, {files.markdown}")

@@ -11,7 +11,7 @@ in the ``E2-E3`` plane.
 
 Styling that carries meaning: each case (ring) has one colour throughout a study's
 figures; the model is the line style (rod solid, full-ring dashed), so where both
-models apply their curves overlay. Data artists carry a ``gid`` so tests and callers
+models apply their curves overlay (a study with one model draws solid lines). Data artists carry a ``gid`` so tests and callers
 find them with :func:`ringfold.plotting.find_artists`:
 ``"moment-<model>"``, ``"energy-<model>"``, ``"deployed"``, ``"folded-<model>"``,
 ``"packing-<model>"``, ``"reported"`` (source-study values) and ``"frame-ring"``,
@@ -24,12 +24,14 @@ compute folds, and does not write reports (:mod:`ringfold.report` does).
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import matplotlib.figure
 import numpy as np
+from matplotlib import animation
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from . import analysis
@@ -79,6 +81,23 @@ _DEPLOYED_COLOUR = "0.6"
 _ANGLE_TICK_LABELS = (r"$0$", r"$\pi/4$", r"$\pi/2$", r"$3\pi/4$", r"$\pi$")
 
 
+_SHAPES: dict[int, analysis.FoldedShape] = {}
+
+
+def _folded_shape(result: FoldResult) -> analysis.FoldedShape:
+    """:func:`ringfold.analysis.folded_shape` at the end of the path, computed once per result.
+
+    Several figures of a study ask for the same folded shapes (the self-contact search
+    and the filled area take ~0.1-0.5 s each); the memo is keyed by the result object and
+    dropped with it.
+    """
+    key = id(result)
+    if key not in _SHAPES:
+        _SHAPES[key] = analysis.folded_shape(result)
+        weakref.finalize(result, _SHAPES.pop, key, None)
+    return _SHAPES[key]
+
+
 def _figure(figsize) -> Figure:
     return matplotlib.figure.Figure(figsize=figsize, layout="constrained")
 
@@ -118,6 +137,14 @@ def centred_points(result: FoldResult, index: int) -> np.ndarray:
     return pts - centre
 
 
+def _centred_result(result: FoldResult) -> FoldResult:
+    """A copy of ``result`` whose configurations are centred (:func:`centred_points`), for display."""
+    from dataclasses import replace
+
+    shifted = np.stack([centred_points(result, i) for i in range(len(result.path))]) * result.ring.R0
+    return replace(result, points=shifted)
+
+
 def folded_outline(result: FoldResult, index: int = -1) -> np.ndarray:
     """Closed centreline at path point ``index`` in its own best-fit plane, units of ``R0``.
 
@@ -155,6 +182,13 @@ def _angle_axis(ax: Axes, right: float) -> None:
     keep = k * math.pi / 4 <= right * (1 + 1e-9)
     ax.set_xticks(k[keep] * math.pi / 4, [_ANGLE_TICK_LABELS[i] for i in k[keep]])
     ax.set_xlabel(THETA_LABEL)
+
+
+def _linestyles(run: StudyRun) -> dict[Model, str]:
+    """Line style per model: :data:`MODEL_LINESTYLES` when a study compares models, else solid."""
+    if len(run.study.models) > 1:
+        return dict(MODEL_LINESTYLES)
+    return {m: "-" for m in MODEL_LINESTYLES}
 
 
 def _available(run: StudyRun):
@@ -197,11 +231,12 @@ def plot_curves(run: StudyRun, quantity: str = "moment", ax: Axes | None = None)
         ax = fig.add_subplot()
     right = 0.0
     models_drawn: list[Model] = []
+    styles = _linestyles(run)
     for case, colour, results in _available(run):
         for k, (model, result) in enumerate(results.items()):
             p = result.path
             y = p.moment_bar if quantity == "moment" else p.energy_bar
-            ax.plot(p.theta, y, color=colour, ls=MODEL_LINESTYLES[model], lw=1.3 if model is Model.ROD else 1.1,
+            ax.plot(p.theta, y, color=colour, ls=styles[model], lw=1.3 if model is Model.ROD else 1.1,
                     gid=f"{quantity}-{model.value}", label=case.label if k == 0 else "_nolegend_")
             right = max(right, float(np.max(p.theta)))
             if model not in models_drawn:
@@ -276,6 +311,7 @@ def plot_shape_grid(run: StudyRun, *, columns: int | None = None) -> Figure:
     fig = _figure((width, 2.6 * blocks + 0.3))
     axes = fig.subplots(2 * blocks, columns, squeeze=False, sharex=True, sharey=True)
     extent = 0.0
+    styles = _linestyles(run)
     for k, (case, colour, results) in enumerate(items):
         row, col = 2 * (k // columns), k % columns
         top, bottom = axes[row, col], axes[row + 1, col]
@@ -285,11 +321,11 @@ def plot_shape_grid(run: StudyRun, *, columns: int | None = None) -> Figure:
         extent = max(extent, float(np.max(np.abs(deployed[:, 1:]))))
         for model, result in results.items():
             folded = folded_outline(result)
-            bottom.plot(folded[:, 0], folded[:, 1], color=colour, ls=MODEL_LINESTYLES[model],
+            bottom.plot(folded[:, 0], folded[:, 1], color=colour, ls=styles[model],
                         lw=1.2 if model is Model.ROD else 1.0, gid=f"folded-{model.value}",
                         label=MODEL_NAMES[model])
             extent = max(extent, float(np.max(np.abs(folded))))
-        shape = analysis.folded_shape(first)
+        shape = _folded_shape(first)
         top.set_title(case.label, fontsize="small")
         loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
         bottom.set_title(f"{loops}, {100 * shape.packing_ratio:.1f} %", fontsize="x-small")
@@ -356,8 +392,8 @@ def plot_packing(run: StudyRun, ax: Axes | None = None):
         for c in cases:
             r = run.result(c.label, model)
             if r is not None and model in c.models:
-                pts.append((xs[c.label], 100.0 * analysis.folded_shape(r).packing_ratio,
-                            analysis.folded_shape(r).loops))
+                shape = _folded_shape(r)
+                pts.append((xs[c.label], 100.0 * shape.packing_ratio, shape.loops))
         if not pts:
             continue
         x, y, loops = (np.array(v) for v in zip(*sorted(pts)))
@@ -392,16 +428,20 @@ def plot_snapshot_grid(run: StudyRun, thetas: Sequence[float] = DEFAULT_SNAPSHOT
     """Folding-path snapshots in isometric 3D: one row per ring, one column per angle.
 
     Each row is :func:`ringfold.plotting.plot_snapshots` of the case's primary model
-    (:func:`primary_model`) drawn into a sub-figure titled with the case label.
+    (:func:`primary_model`), its configurations centred (:func:`centred_points`), drawn
+    into a sub-figure titled with the case label.
     """
     items = [(case, results[primary_model(case)] if primary_model(case) in results else next(iter(results.values())))
              for case, _, results in _available(run)]
     if not items:
         raise ValueError(f"study {run.study.name!r} has no completed fold to draw")
-    fig = _figure((min(PAGE_WIDTH, 1.45 * len(thetas) + 0.3), 1.75 * len(items) + 0.3))
+    # a fixed layout: constrained layout of many 3D axes costs more than drawing them
+    fig = matplotlib.figure.Figure(figsize=(min(PAGE_WIDTH, 1.45 * len(thetas) + 0.3), 1.75 * len(items) + 0.3))
     subfigs = np.atleast_1d(fig.subfigures(len(items), 1))
     for sub, (case, result) in zip(subfigs, items):
+        result = _centred_result(result)
         plot_snapshots(result, thetas=[t for t in thetas if t <= result.path.theta.max() + 1e-9] or [0.0], fig=sub)
+        sub.subplots_adjust(left=0.01, right=0.99, bottom=0.02, top=0.8, wspace=0.05)
         sub.suptitle(f"{case.label} ({MODEL_NAMES[result.model]} model)", fontsize="small")
         for ax in sub.axes:
             ax.title.set_fontsize("x-small")
@@ -434,7 +474,53 @@ def animation_frames(result: FoldResult, frames: int = 36) -> np.ndarray:
     return np.unique(idx)
 
 
-def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps: int = 10, dpi: int = 72,
+class _BlittingGifWriter(animation.AbstractMovieWriter):
+    """A matplotlib movie writer for GIFs that draws the still parts of a figure once.
+
+    Built on :class:`matplotlib.animation.AbstractMovieWriter` (matplotlib's extension
+    point for writers) and Pillow, like :class:`~matplotlib.animation.PillowWriter`, but
+    :meth:`grab_frame` restores the background drawn in :meth:`setup` and draws only the
+    ``animated`` artists: redrawing the axes, ticks and labels of every frame would cost
+    about five times more.
+    """
+
+    def __init__(self, fps: int, animated: Sequence):
+        super().__init__(fps=fps)
+        self._animated = list(animated)
+
+    def setup(self, fig, outfile, dpi=None):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        super().setup(fig, outfile, dpi)
+        fig.set_dpi(self.dpi)
+        self._canvas = FigureCanvasAgg(fig)
+        for artist in self._animated:
+            artist.set_animated(True)  # left out of full draws
+        self._canvas.draw()
+        self._background = self._canvas.copy_from_bbox(fig.bbox)
+        self._images = []
+
+    def grab_frame(self, **savefig_kwargs):
+        from PIL import Image
+
+        self._canvas.restore_region(self._background)
+        for artist in self._animated:
+            artist.axes.draw_artist(artist)
+        size = self._canvas.get_width_height()
+        rgba = bytes(self._canvas.buffer_rgba())
+        frame = Image.frombuffer("RGBA", size, rgba, "raw", "RGBA", 0, 1).convert("RGB")
+        if not self._images:
+            # one palette for the whole animation (the frames share their colours): mapping
+            # to it is ~25x cheaper than an adaptive palette per frame, and the file smaller
+            self._palette = frame.quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        self._images.append(frame.quantize(palette=self._palette, dither=Image.Dither.NONE))
+
+    def finish(self):
+        first, *rest = self._images
+        first.save(self.outfile, save_all=True, append_images=rest, duration=int(1000 / self.fps), loop=0)
+
+
+def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps: int = 10, dpi: int = 90,
                  title: str | None = None) -> Path:
     """Write an animation of a fold: the ring in isometric 3D and the moment curve.
 
@@ -459,29 +545,23 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     -------
     pathlib.Path
     """
-    from matplotlib import animation
-
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix == ".gif":
-        writer = animation.PillowWriter(fps=fps)
-    elif suffix == ".mp4":
-        writer = animation.FFMpegWriter(fps=fps)
-    else:
+    if suffix not in (".gif", ".mp4"):
         raise ValueError(f"animation file {path.name!r}: allowed types are .gif and .mp4")
     indices = animation_frames(result, frames)
     pts = np.zeros_like(result.points)
     for i in indices:
         pts[i] = centred_points(result, i)
     p = result.path
-    fig = matplotlib.figure.Figure(figsize=(5.6, 2.8))
+    fig = matplotlib.figure.Figure(figsize=(6.4, 3.0))
     fig.subplots_adjust(left=0.01, right=0.98, bottom=0.17, top=0.86, wspace=0.25)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax = fig.add_subplot(1, 2, 2)
     half = 1.05 * float(np.max(np.abs(pts[indices])))
     for set_lim in (ax3.set_xlim, ax3.set_ylim, ax3.set_zlim):
         set_lim(-half, half)
-    ax3.set_box_aspect((1.0, 1.0, 1.0))
+    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=1.5)  # no axes box to leave room for
     ax3.set_proj_type("ortho")
     ax3.view_init(elev=ISOMETRIC_ELEVATION, azim=ISOMETRIC_AZIMUTH)
     # no axes box: drawing ticks and panes dominates the cost of a 3D frame
@@ -506,6 +586,10 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     ax.tick_params(labelsize="x-small")
     fig.suptitle(title or result.ring.description, fontsize="small")
     label = ax3.text2D(0.02, 0.02, "", transform=ax3.transAxes, fontsize="small")
+    if suffix == ".gif":
+        writer = _BlittingGifWriter(fps, [ring_line, ab, marker, label])
+    else:
+        writer = animation.FFMpegWriter(fps=fps)
     path.parent.mkdir(parents=True, exist_ok=True)
     with writer.saving(fig, str(path), dpi=dpi):
         for i in indices:
