@@ -133,22 +133,8 @@ def test_fast_summary_agrees_with_summarize(folded, curvature):
             assert value == pytest.approx(expected, abs=1e-6)  # both integers up to round-off
         else:
             assert value == expected or (isinstance(value, float) and math.isnan(value) and math.isnan(expected)), key
-    # with summarize's outline only the sum of disjoint faces replaces their union: the two
-    # differ by the snapping grid (1e-7 of the diagonal), ~1e-8 of the area
-    assert fast_summary(result, 4)["packing_ratio"] == pytest.approx(ref["packing_ratio"], rel=1e-7)
-
-
-@pytest.mark.parametrize("points", [
-    np.array([[0, 0], [2, 0], [2, 1], [0, 1]], dtype=float),                       # simple: shoelace
-    np.array([[0, 0], [1, 1], [1, 0], [0, 1]], dtype=float),                       # bow tie: two triangles
-    np.stack([np.cos(t := np.linspace(0, 6 * np.pi, 600, endpoint=False)), np.sin(t)], axis=1)
-    * (1 + 0.05 * np.sin(t / 3))[:, None],                                         # 3 nearly coincident loops
-])
-def test_summed_faces_equal_the_union(points):
-    from ringfold.shape import filled_area
-    from ringfold.sweep import filled_area_summed
-
-    assert filled_area_summed(points) == pytest.approx(filled_area(points), rel=1e-7)
+    # with summarize's outline the two are the same computation
+    assert fast_summary(result, 4)["packing_ratio"] == ref["packing_ratio"]
 
 
 # --- the store and resuming in process -------------------------------------------------

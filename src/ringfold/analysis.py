@@ -259,12 +259,18 @@ def _side_curvature_ratio(result: FoldResult, index: int) -> float:
     return float(np.max(np.abs(k1)) / offset)
 
 
-def folded_shape(result: FoldResult, index: int = -1) -> FoldedShape:
-    """Interpret the configuration at path point ``index`` (default: the end)."""
+def folded_shape(result: FoldResult, index: int = -1, *,
+                 outline_subdivisions: int = OUTLINE_SUBDIVISIONS) -> FoldedShape:
+    """Interpret the configuration at path point ``index`` (default: the end).
+
+    ``outline_subdivisions`` Hermite pieces per node interval build the outline whose
+    filled area gives the packing ratio (1: the nodes' chords, second-order accurate and
+    cheaper; the default is fourth-order accurate).
+    """
     index = index % len(result.path)
     conf = result.configuration(index)
     pts = conf.points
-    outline = shape.project_to_plane(conf.resampled(OUTLINE_SUBDIVISIONS))
+    outline = shape.project_to_plane(conf.resampled(outline_subdivisions))
     turning = shape.turning_number(outline)
     area = shape.filled_area(outline)
     ratio = _side_curvature_ratio(result, index)
@@ -285,8 +291,8 @@ def _model_description(result: FoldResult) -> str:
     return f"{result.model.value} model"
 
 
-def summarize(result: FoldResult) -> FoldSummary:
-    """All SPEC 4 answers for one fold."""
+def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVISIONS) -> FoldSummary:
+    """All SPEC 4 answers for one fold (``outline_subdivisions``: see :func:`folded_shape`)."""
     p = result.path
     peak = snapping_point(result)
     eqs = unloaded_equilibria(result)
@@ -294,7 +300,7 @@ def summarize(result: FoldResult) -> FoldSummary:
     unstable = [e for e in eqs if not e.stable]
     bistable = len(stable) >= 2
     completed = result.status.ok
-    shape_end = folded_shape(result) if len(p) else None
+    shape_end = folded_shape(result, outline_subdivisions=outline_subdivisions) if len(p) else None
     if not completed:
         state = FoldState.UNKNOWN
     elif not bistable:

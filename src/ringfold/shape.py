@@ -490,8 +490,9 @@ def filled_area(points2d: np.ndarray, grid_size: float | None = None) -> float:
     kept = faces[wn != 0]
     if len(kept) == 0:
         return 0.0
-    union = shapely.unary_union(kept, grid_size=grid if grid > 0.0 else None)
-    return float(union.area)
+    # the faces of the planar arrangement have disjoint interiors: the area of their union
+    # is the sum of their areas (summing *loop* areas would double count; faces do not)
+    return float(np.sum(shapely.area(kept)))
 
 
 def packing_ratio(

@@ -31,9 +31,8 @@ functions except the filled area behind the packing ratio (and the outline's tur
 number): the outline is the chain through the configuration's nodes instead of
 ``summarize``'s cubic-Hermite resampling with 4 pieces per node interval (the area then
 carries the second-order error of the node chords: below 0.5 % of the packing ratio on
-the hexagons at the rod model's mesh, see ``tests/test_sweep.py``), and the disjoint faces
-of the noded outline are summed instead of unioned (:func:`filled_area_summed`; ~1e-8
-relative). Together about a tenth of the cost. All other fields are ``summarize``'s.
+the hexagons at the rod model's mesh, see ``tests/test_sweep.py``). All other fields are
+``summarize``'s (it is ``summarize(result, outline_subdivisions=1)``).
 
 What this module does not do: distribute work (that is :mod:`ringfold.sweep_backend`, the
 only module that imports Dask), draw maps (:mod:`ringfold.design_maps`) or search
@@ -74,7 +73,6 @@ __all__ = [
     "design_specs",
     "evaluate_design",
     "fast_summary",
-    "filled_area_summed",
     "folded_side_curvature",
     "load_store",
     "parse_axis",
@@ -549,123 +547,31 @@ def folded_side_curvature(result, index: int = -1) -> tuple[float, float, float]
     return float(np.mean(k1)), float(np.max(k1) - np.min(k1)), float(np.max(np.abs(k1)) / offset)
 
 
-def filled_area_summed(points2d: np.ndarray) -> float:
-    """:func:`ringfold.shape.filled_area` with its last union replaced by a sum.
-
-    The faces that ``polygonize`` makes of the noded outline have disjoint interiors, so
-    the area of the union of the faces with nonzero winding number is the sum of their
-    areas (SPEC 7's trap is summing *loop* areas, which overlap; faces do not). The final
-    ``unary_union`` costs about 80 % of ``filled_area`` on folded rings; the sum differs
-    from it by the snapping grid's perturbation (``1e-7`` of the diagonal: ~1e-8 of the
-    area). Everything before that step is ``filled_area``'s own code path.
-    """
-    import shapely
-
-    from . import shape
-
-    pts = shape._drop_repeated(np.asarray(points2d, dtype=np.float64))
-    if len(pts) < 3:
-        return 0.0
-    diag = shape._bbox_diagonal(pts)
-    if diag == 0.0:
-        return 0.0
-    line = shapely.LineString(np.vstack([pts, pts[:1]]))
-    if shapely.is_simple(line):
-        return abs(shape._signed_area(pts))
-    grid = shape._GRID_RTOL * diag
-    snapped = shapely.set_precision(line, grid)
-    snapped_pts = shape._drop_repeated(shapely.get_coordinates(snapped)[:-1], rtol=0.0)
-    if snapped.is_empty or len(snapped_pts) < 3:
-        return 0.0
-    noded = shapely.unary_union(snapped, grid_size=grid)
-    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
-    faces = faces[shapely.area(faces) > 0.0] if len(faces) else faces
-    if len(faces) == 0:
-        return 0.0
-    wn = shape._winding_numbers(snapped_pts, shapely.get_coordinates(shapely.point_on_surface(faces)))
-    return float(np.sum(shapely.area(faces[wn != 0])))
-
-
 def fast_summary(result, outline_subdivisions: int = 1) -> dict:
     """The fields of :func:`ringfold.analysis.summarize` (as in ``to_dict()``), faster.
 
-    Identical to ``summarize`` except the filled area behind the packing ratio: the
-    outline is the configuration resampled with ``outline_subdivisions`` pieces per node
-    interval (1: the nodes themselves; ``summarize`` uses
-    :data:`ringfold.analysis.OUTLINE_SUBDIVISIONS` = 4), and the area is
-    :func:`filled_area_summed` (a sum of disjoint faces instead of their union).
+    ``summarize`` with the packing ratio's outline made of ``outline_subdivisions``
+    pieces per node interval (1: the nodes themselves, second-order accurate; ``summarize``
+    uses :data:`ringfold.analysis.OUTLINE_SUBDIVISIONS` = 4).
     """
-    from . import analysis, shape
-    from .analysis import FoldState
-
-    p = result.path
-    peak = analysis.snapping_point(result)
-    eqs = analysis.unloaded_equilibria(result)
-    stable = [e for e in eqs if e.stable]
-    unstable = [e for e in eqs if not e.stable]
-    bistable = len(stable) >= 2
-    completed = result.status.ok
-    loops, packing, straight, contacts = 0, math.nan, False, []
-    turning = planarity = ratio = math.nan
-    if len(p):
-        conf = result.configuration(-1)
-        pts = conf.points
-        outline = shape.project_to_plane(conf.resampled(outline_subdivisions))
-        turning = float(shape.turning_number(outline))
-        loops = int(round(abs(turning)))
-        packing = filled_area_summed(outline) / result.ring.area
-        planarity = shape.planarity(pts)
-        _, _, ratio = folded_side_curvature(result)
-        straight = bool(ratio <= analysis.STRAIGHT_SIDE_TOLERANCE) if math.isfinite(ratio) else False
-        contacts = shape.find_self_contacts(pts, result.section.height)
-    if not completed:
-        state = FoldState.UNKNOWN
-    elif not bistable:
-        state = FoldState.UNFOLDABLE
-    elif loops == 1:
-        state = FoldState.INVERTS
-    else:
-        state = FoldState.FOLDABLE
-    reached_pi = completed and abs(p.theta[-1] - math.pi) < 1e-9
-    return {
-        "status": result.status.value,
-        "message": result.message,
-        "wall_seconds": result.wall_seconds,
-        "peak_moment": peak.moment_bar,
-        "theta_at_peak": peak.theta,
-        "energy_at_pi": float(p.energy_bar[-1]) if reached_pi else math.nan,
-        "energy_at_pi_force_free": 8.0 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar,
-        "moment_at_end": float(p.moment_bar[-1]) if len(p) else math.nan,
-        "theta_end": float(p.theta[-1]) if len(p) else math.nan,
-        "zero_crossings": [th for th, _ in analysis.zero_crossings(result)],
-        "stable_states": [e.theta for e in stable],
-        "energy_barrier": max((e.energy_bar for e in unstable), default=math.nan),
-        "bistable": bistable,
-        "state": state.value,
-        "loops": loops,
-        "packing_ratio": float(packing),
-        "straight_sides": straight,
-        "self_intersecting": bool(contacts),
-        "path_points": len(p),
-        "max_residual": float(np.max(p.residual_norm)) if len(p) else math.nan,
-        "max_frame_error": float(np.max(p.frame_error)) if len(p) else math.nan,
-        "alpha": result.stiffness.alpha,
-        "beta": result.stiffness.beta,
-        "side_curvature_ratio": ratio,
-        "planarity": planarity,
-        "turning_number": turning,
-    }
+    return _flat_summary(result, outline_subdivisions)
 
 
-def _full_summary(result) -> dict:
+def _flat_summary(result, outline_subdivisions: int) -> dict:
     from .analysis import summarize
 
-    d = summarize(result).to_dict()
+    d = summarize(result, outline_subdivisions=outline_subdivisions).to_dict()
     extra = d.pop("extra", {})
     out = {k: d[k] for k in _SUMMARY_KEYS if k in d}
     for k in ("side_curvature_ratio", "planarity", "turning_number"):
         out[k] = extra.get(k, math.nan)
     return out
+
+
+def _full_summary(result) -> dict:
+    from .analysis import OUTLINE_SUBDIVISIONS
+
+    return _flat_summary(result, OUTLINE_SUBDIVISIONS)
 
 
 _SUMMARY_KEYS = ("status", "message", "wall_seconds", "peak_moment", "theta_at_peak", "energy_at_pi",
