@@ -273,6 +273,11 @@ def test_toml_and_yaml_spec_files_give_the_same_study(tmp_path):
     assert a.cases[2].ring == CoiledPolygonRing(4, 2, -1.0, layer_offset=2e-3)
     assert a.cases[4].ring.length == pytest.approx(2 * math.pi * 0.1 + 0.2)
     assert [j.options.nodes for j in a.jobs() if j.model is Model.DER] == [100, 100, 200, 100]
+    assert [c.slug for c in a.cases] == ["6-gon_c_-1.8", "6-gon_c_0", "2-layer_4-gon_c_-1", "8-shaped_ring", "peanut"]
+    # the same curvature on two polygons is two cases with two file names
+    two = study_from_dict({"rings": [{"polygon": 6, "curvature": 0}, {"polygon": 8, "curvature": 0}],
+                           "notes": "straight sides"})
+    assert [c.slug for c in two.cases] == ["6-gon_c_0", "8-gon_c_0"] and two.notes == ("straight sides",)
 
 
 def test_spec_errors_name_the_bad_value(tmp_path):
@@ -317,7 +322,7 @@ def test_cli_study_from_a_spec_file_end_to_end(computed, tmp_path):
     assert "small: 4 folds (0 computed, 4 cached, 0 failed" in result.output
     assert "6-gon c = -1.8   rod       1.5899" in result.output  # rod peak moment (SPEC value in README)
     for name in ("report.html", "table.csv", "table.md", "summaries.json", "figures/shapes.png",
-                 "data/c-1.8-rod.nc", "data/c+0-der.nc", "vtk/c+0-der/fold.vtk.series"):
+                 "data/6-gon_c_-1.8-rod.nc", "data/6-gon_c_0-der.nc", "vtk/6-gon_c_0-der/fold.vtk.series"):
         assert (tmp_path / "out" / name).is_file(), name
     assert not (tmp_path / "out" / "animations").exists()
 

@@ -141,10 +141,14 @@ class StudyCase:
 
     @property
     def slug(self) -> str:
-        """File-name-safe identifier (``c-1.8``, ``c+0``, or the label with safe characters)."""
-        if self.listed_curvature is not None:
+        """File-name-safe identifier (``c-1.8``, ``c+0`` for labels ``c = ...``, else the label
+        with unsafe characters replaced: ``6-gon_c_-1.8``)."""
+        if self.listed_curvature is not None and self.label == f"c = {self.listed_curvature:g}":
             return f"c{self.listed_curvature:+g}"
-        return "".join(ch if ch.isalnum() or ch in "+-." else "_" for ch in self.label).strip("_") or "ring"
+        safe = "".join(ch if ch.isalnum() or ch in "+-." else "_" for ch in self.label)
+        while "__" in safe:
+            safe = safe.replace("__", "_")
+        return safe.strip("_") or "ring"
 
 
 @dataclass(frozen=True)
@@ -678,7 +682,12 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
         raise StudySpecError("the study needs a non-empty list of rings ([[rings]] tables in TOML, "
                              "'rings:' list in YAML)")
     base = None if base is None else Path(base)
-    cases, notes = [], list(data.get("notes", []))
+    notes = data.get("notes", [])
+    if isinstance(notes, str):
+        notes = [notes]
+    if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
+        raise StudySpecError(f"notes = {notes!r} is not allowed: give a string or a list of strings")
+    cases = []
     for k, entry in enumerate(rings):
         entry_models = _models(f"rings[{k}]", entry.get("models") if isinstance(entry, Mapping) else None, top_models)
         for label, ring, listed, note in _ring_entries(k, entry, base, section, clamp):
