@@ -288,6 +288,8 @@ def _model_description(result: FoldResult) -> str:
         return "Kirchhoff rod, symmetric quarter ring"
     if result.model.value == "der":
         return f"full-ring discrete rod, {len(result.node_s)} nodes"
+    if result.model.value == "fe":
+        return "finite elements (CalculiX beam elements)"
     return f"{result.model.value} model"
 
 

@@ -95,7 +95,7 @@ def _build_specs(sides, circle, curvature, R0, corner_radius, thickness, height,
         material = Material(youngs_modulus=E * GPA, poisson_ratio=nu)
     except (ValueError, KeyError, TypeError) as exc:
         raise _spec_error(exc) from None
-    if model == "rod" and not ring.has_double_mirror_symmetry:
+    if model in ("rod", "fe") and not ring.has_double_mirror_symmetry:
         if layers > 1 or ring_file is not None:
             raise click.UsageError(f"{ring.description} has no two mirror symmetries: the symmetric rod model "
                                    "cannot fold it; use --model der (the full-ring model)")
@@ -144,8 +144,9 @@ def _format_summary(summary, out_dir: Path | None, files: dict) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures (faster).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
-@click.option("--model", type=click.Choice(["rod", "der"]), default="rod",
-              help="rod: symmetric quarter-ring Kirchhoff rod; der: full-ring discrete rod (no symmetry assumed).")
+@click.option("--model", type=click.Choice(["rod", "der", "fe"]), default="rod",
+              help="rod: symmetric quarter-ring Kirchhoff rod; der: full-ring discrete rod (no symmetry assumed); "
+                   "fe: CalculiX beam elements (needs ccx; minutes).")
 @click.option("--nodes", type=int, default=None, help="Nodes of the full-ring model (default 240 per layer).")
 @click.option("--perturbation", type=float, default=0.0,
               help="Symmetry-breaking curvature imperfection of the full-ring model, in 1/R0.")

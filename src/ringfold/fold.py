@@ -65,4 +65,13 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
         if not isinstance(options, DEROptions):
             raise TypeError(f"options for the full-ring model must be DEROptions, got {type(options).__name__}")
         return solve_der(ring, section, material, loading, options, continuation, progress)
+    if model is Model.FE:
+        from .fe import FEOptions
+        from .fe import solve as solve_fe
+
+        if options is None:
+            options = FEOptions()
+        if not isinstance(options, FEOptions):
+            raise TypeError(f"options for the finite-element model must be FEOptions, got {type(options).__name__}")
+        return solve_fe(ring, section, material, loading, options, progress=progress)
     raise ValueError(f"model {model.value!r} is not available; allowed: {[m.value for m in Model]}")

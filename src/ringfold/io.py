@@ -68,14 +68,15 @@ def spec_key(*specs) -> str:
     """A stable hex key for a set of specifications (ring, section, material, model, options...).
 
     Built from the specifications' ``repr`` (frozen dataclasses and enums print all their
-    fields) and the package version, so a cached result is reused only for the same
-    inputs computed by the same version.
+    fields), the package version and :data:`ringfold.results.NUMERICS_REVISION`, so a
+    cached result is reused only for the same inputs computed by the same numerics.
     """
     import hashlib
 
     from . import __version__
+    from .results import NUMERICS_REVISION
 
-    text = "|".join([__version__] + [repr(s) for s in specs])
+    text = "|".join([__version__, str(NUMERICS_REVISION)] + [repr(s) for s in specs])
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 

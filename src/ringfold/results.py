@@ -25,7 +25,11 @@ from .continuation import ContinuationSettings, SpecialPoint
 from .geometry import Ring, SegmentKind
 from .section import Material, Section, Stiffness
 
-__all__ = ["Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model"]
+__all__ = ["NUMERICS_REVISION", "Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model"]
+
+#: Bumped whenever a model's numerics change its results (discretization, tolerances,
+#: stiffness choices); part of every cache key, so stale cached folds are not reused.
+NUMERICS_REVISION = 3
 
 
 class Model(enum.Enum):
