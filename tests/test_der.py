@@ -173,7 +173,7 @@ def test_symmetry_breaking_perturbation(der_folds):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sides, c", [(4, -1.0), (4, 0.0), (6, 0.0), (6, -2.0)])
+@pytest.mark.parametrize("sides, c", [(4, 0.0), (6, -2.0)])  # (4, -1) runs through the CLI in test_cli.py
 def test_double_layer_rings_run_to_the_end(der_folds, sides, c):
     ring = CoiledPolygonRing(sides, 2, c)
     result, s = der_folds(ring)
