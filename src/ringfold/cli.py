@@ -32,26 +32,18 @@ def main() -> None:
 
 
 def _ring_options(f):
-    options = [
-        click.option("--polygon", "sides", type=int, default=6, help="Number of sides n of the regular polygon."),
-        click.option("--circle", is_flag=True, help="Fold a circular ring instead of a polygon."),
-        click.option("--curvature", "-c", type=float, default=0.0, help="Normalized side curvature c = R0/Rn (<0 concave)."),
-        click.option("--R0", "R0", type=float, default=200.0, help="Size R0 in mm (circumradius of the straight polygon)."),
-        click.option("--corner-radius", type=float, default=5.0, help="Corner radius rc in mm."),
-        click.option("--thickness", type=float, default=0.5, help="Strip thickness t in mm (in the ring's plane)."),
-        click.option("--height", type=float, default=2.0, help="Strip height h in mm (out of the ring's plane)."),
-        click.option("--E", "E", type=float, default=200.0, help="Young's modulus E in GPa."),
-        click.option("--nu", type=float, default=0.3, help="Poisson's ratio."),
-        click.option("--size", type=click.Choice([s.value for s in _size_conventions()]), default="source",
-                     help="Size convention of curved polygons (SPEC 1)."),
+    """``ring_section_material_options`` plus the ring families only ``fold`` knows."""
+    from .cli_options import ring_section_material_options
+
+    extra = [
         click.option("--layers", type=int, default=1, help="Layers of a coiled polygon (2: double-layer ring)."),
         click.option("--ring-file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
                      help="A general ring: JSON chain of arcs and lines (see README)."),
         click.option("--eight", is_flag=True, help="The 8-shaped ring that folds into one straight-line loop."),
     ]
-    for option in reversed(options):
+    for option in reversed(extra):
         f = option(f)
-    return f
+    return ring_section_material_options(f)
 
 
 def _size_conventions():

@@ -16,14 +16,15 @@ import numpy as np
 from .analysis import FoldSummary
 from .results import FoldResult
 
-__all__ = ["load_result", "save_result", "spec_key", "summary_to_json", "write_curves_csv", "write_summary_json"]
+__all__ = ["json_ready", "load_result", "save_result", "spec_key", "summary_to_json", "write_curves_csv", "write_summary_json"]
 
 
-def _clean(value):
+def json_ready(value):
+    """``value`` with numpy scalars as Python numbers and NaN/inf as ``None`` (JSON has neither)."""
     if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
+        return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, (np.floating, np.integer, np.bool_)):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -35,7 +36,7 @@ def summary_to_json(summary: FoldSummary, **extra) -> str:
     """The summary as a JSON document (``extra`` keys are added at the top level)."""
     data = summary.to_dict()
     data.update(extra)
-    return json.dumps(_clean(data), indent=2)
+    return json.dumps(json_ready(data), indent=2)
 
 
 def write_summary_json(summary: FoldSummary, path: str | Path, **extra) -> Path:

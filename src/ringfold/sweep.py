@@ -662,15 +662,10 @@ def parts_folder(store: str | Path) -> Path:
 
 
 def _clean(value):
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None  # JSON has no NaN; read back as NaN by _restore
-    return value
+    """JSON-ready values (NaN written as null, read back as NaN by ``_restore``)."""
+    from .io import json_ready
+
+    return json_ready(value)
 
 
 def _restore(record: dict) -> dict:

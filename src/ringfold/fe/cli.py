@@ -16,6 +16,7 @@ from pathlib import Path
 
 import click
 
+from ..cli_options import ring_section_material_options
 from ..geometry import SizeConvention
 
 __all__ = ["compare", "fe"]
@@ -24,28 +25,7 @@ MM = 1e-3
 GPA = 1e9
 
 
-def _ring_options(f):
-    """The ring, section and material options of ``ringfold fold`` (same names, units, defaults).
-
-    Defined here rather than imported from :mod:`ringfold.cli`, which imports this
-    module to register its commands.
-    """
-    options = [
-        click.option("--polygon", "sides", type=int, default=6, help="Number of sides n of the regular polygon."),
-        click.option("--circle", is_flag=True, help="Fold a circular ring instead of a polygon."),
-        click.option("--curvature", "-c", type=float, default=0.0, help="Normalized side curvature c = R0/Rn (<0 concave)."),
-        click.option("--R0", "R0", type=float, default=200.0, help="Size R0 in mm (circumradius of the straight polygon)."),
-        click.option("--corner-radius", type=float, default=5.0, help="Corner radius rc in mm."),
-        click.option("--thickness", type=float, default=0.5, help="Strip thickness t in mm (in the ring's plane)."),
-        click.option("--height", type=float, default=2.0, help="Strip height h in mm (out of the ring's plane)."),
-        click.option("--E", "E", type=float, default=200.0, help="Young's modulus E in GPa."),
-        click.option("--nu", type=float, default=0.3, help="Poisson's ratio."),
-        click.option("--size", type=click.Choice([s.value for s in SizeConvention]), default="source",
-                     help="Size convention of curved polygons (SPEC 1)."),
-    ]
-    for option in reversed(options):
-        f = option(f)
-    return f
+_ring_options = ring_section_material_options
 
 
 def _specs(sides, circle, curvature, R0, corner_radius, thickness, height, E, nu, size):
