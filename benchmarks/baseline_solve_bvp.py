@@ -5,7 +5,7 @@ Contract: solve THE SAME normalized equations and boundary conditions as
 scientific-Python user would, so that the benchmark has an honest reference for both
 speed and correctness. It deliberately does not reuse ringfold's kernels, continuation
 or Newton solver; it only takes the ring geometry (segment lengths and natural
-curvatures) and the flat start values from :class:`ringfold.rod.QuarterRodProblem`.
+curvatures) and the flat start values from :class:`ringfold.rod.model.QuarterRodProblem`.
 
 Formulation. Each of the ``m`` segments ``j`` of the quarter ``S -> A`` is mapped onto
 ``x in [0, 1]`` (``dy/dx = L_j f(y)``) and the segments are stacked into one ODE system of
@@ -58,7 +58,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from ringfold.geometry import Ring
-from ringfold.rod import QuarterRodProblem
+from ringfold.rod.model import QuarterRodProblem
 from ringfold.section import Material, Section, Stiffness
 
 __all__ = ["BaselineResult", "fd_jacobian", "flat_guess", "quarter_residual_numpy", "solve_baseline"]

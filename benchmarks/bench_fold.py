@@ -63,7 +63,7 @@ from baseline_solve_bvp import fd_jacobian, quarter_residual_numpy, solve_baseli
 from ringfold.continuation import ContinuationSettings, continue_branch, newton  # noqa: E402
 from ringfold.fold import fold  # noqa: E402
 from ringfold.geometry import PolygonRing  # noqa: E402
-from ringfold.rod import QuarterRodProblem  # noqa: E402
+from ringfold.rod.model import QuarterRodProblem  # noqa: E402
 from ringfold.section import Material, Section, Stiffness  # noqa: E402
 
 TARGET_FOLD_SECONDS = 0.050

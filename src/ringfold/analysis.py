@@ -19,16 +19,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import shape
-from .results import FoldResult
 from .geometry import PolygonRing, SegmentKind, admissible_curvature_range
+from .interpolation import hermite, hermite_root, hermite_stationary_points
+from .results import FoldResult
 
 __all__ = [
     "Equilibrium",
     "FoldState",
     "FoldSummary",
     "FoldedShape",
+    "SideCurvature",
     "SnappingPoint",
     "folded_shape",
+    "folded_side_curvature",
+    "force_free_folded_energy",
+    "frame_indices",
     "snapping_point",
     "summarize",
     "unloaded_equilibria",
@@ -89,11 +94,17 @@ class FoldedShape:
 
 @dataclass(frozen=True)
 class FoldSummary:
-    """The answers a user wants from one fold."""
+    """The answers a user wants from one fold.
+
+    ``status`` is ``"completed"`` or ``"failed"``; ``stop_reason`` the
+    :class:`~ringfold.results.FoldStatus` value (why a failed path stopped) and
+    ``message`` the solver's details.
+    """
 
     description: str
     model: str
     status: str
+    stop_reason: str
     message: str
     wall_seconds: float
     peak_moment: float
@@ -135,34 +146,13 @@ class FoldSummary:
 
 # --- interpolation along the path ---------------------------------------------------
 
-def _hermite(a, b, ma, mb, u):
-    """Cubic Hermite on ``[0, 1]`` with end values ``a, b`` and end slopes ``ma, mb``."""
-    h00 = 2 * u**3 - 3 * u**2 + 1
-    h10 = u**3 - 2 * u**2 + u
-    h01 = -2 * u**3 + 3 * u**2
-    h11 = u**3 - u**2
-    return h00 * a + h10 * ma + h01 * b + h11 * mb
-
-
-def _interval_root(f0, f1, m0, m1, target=0.0):
-    """Root in ``[0, 1]`` of the cubic Hermite through (f0, m0), (f1, m1) minus target."""
-    a, b = f0 - target, f1 - target
-    c2 = 3 * (b - a) - 2 * m0 - m1
-    c3 = 2 * (a - b) + m0 + m1
-    roots = np.roots([c3, c2, m0, a]) if abs(c3) > 1e-300 else np.roots([c2, m0, a])
-    real = sorted(r.real for r in roots if abs(r.imag) < 1e-9 and -1e-12 <= r.real <= 1 + 1e-12)
-    if real:
-        return float(min(max(real[0], 0.0), 1.0))
-    return float(a / (a - b)) if a != b else 0.5
-
-
 def _interp_at(result: FoldResult, i: int, u: float):
     """(theta, M_bar, U_bar) at fraction ``u`` of the path interval ``[i, i+1]``."""
     p = result.path
     h = p.arclength[i + 1] - p.arclength[i]
-    th = _hermite(p.theta[i], p.theta[i + 1], p.dtheta_ds[i] * h, p.dtheta_ds[i + 1] * h, u)
-    M = _hermite(p.moment_bar[i], p.moment_bar[i + 1], p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h, u)
-    U = _hermite(p.energy_bar[i], p.energy_bar[i + 1], p.denergy_ds[i] * h, p.denergy_ds[i + 1] * h, u)
+    th = hermite(p.theta[i], p.theta[i + 1], p.dtheta_ds[i] * h, p.dtheta_ds[i + 1] * h, u)
+    M = hermite(p.moment_bar[i], p.moment_bar[i + 1], p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h, u)
+    U = hermite(p.energy_bar[i], p.energy_bar[i + 1], p.denergy_ds[i] * h, p.denergy_ds[i + 1] * h, u)
     return float(th), float(M), float(U)
 
 
@@ -182,11 +172,7 @@ def snapping_point(result: FoldResult) -> SnappingPoint:
         if dM[i] > 0.0 >= dM[i + 1]:
             h = p.arclength[i + 1] - p.arclength[i]
             # root of dM/ds: derivative of the Hermite cubic of M(s), a quadratic in u
-            a, b, ma, mb = p.moment_bar[i], p.moment_bar[i + 1], dM[i] * h, dM[i + 1] * h
-            c2 = 3 * (b - a) - 2 * ma - mb
-            c3 = 2 * (a - b) + ma + mb
-            roots = np.roots([3 * c3, 2 * c2, ma]) if abs(c3) > 1e-300 else np.roots([2 * c2, ma])
-            real = [r.real for r in roots if abs(r.imag) < 1e-9 and 0.0 <= r.real <= 1.0]
+            real = hermite_stationary_points(p.moment_bar[i], p.moment_bar[i + 1], dM[i] * h, dM[i + 1] * h)
             u = real[0] if real else 0.5
             th, M, U = _interp_at(result, i, u)
             return SnappingPoint(th, M, U, True)
@@ -217,7 +203,7 @@ def zero_crossings(result: FoldResult) -> list[tuple[float, int]]:
             continue
         if (a > 0.0 >= b) or (a < 0.0 <= b):
             h = p.arclength[i + 1] - p.arclength[i]
-            u = _interval_root(a, b, p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h)
+            u = hermite_root(a, b, p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h)
             th, _, _ = _interp_at(result, i, u)
             out.append((th, 1 if b > a else -1))
     return out
@@ -249,14 +235,29 @@ def unloaded_equilibria(result: FoldResult) -> list[Equilibrium]:
     return eqs
 
 
-def _side_curvature_ratio(result: FoldResult, index: int) -> float:
-    """Largest ``|k1|`` on the sides (joints excluded) over ``4 pi R0 / L_ring``."""
+@dataclass(frozen=True)
+class SideCurvature:
+    """In-plane curvature ``k1 R0`` of the sides (joints excluded) at one path point.
+
+    ``mean`` is signed, ``spread`` is ``max - min``, ``ratio`` is ``max |k1|`` over the
+    force-free folded curvature offset ``4 pi R0 / L_ring`` (SPEC 6): the sides count as
+    straight when it is below :data:`STRAIGHT_SIDE_TOLERANCE`. NaN for rings without
+    sides or an empty path.
+    """
+
+    mean: float
+    spread: float
+    ratio: float
+
+
+def folded_side_curvature(result: FoldResult, index: int = -1) -> SideCurvature:
+    """:class:`SideCurvature` at path point ``index`` (default: the end of the path)."""
     mask = result.nodes_of_kind(SegmentKind.SIDE)
-    if not mask.any():
-        return math.nan
+    if not mask.any() or len(result.path) == 0:
+        return SideCurvature(math.nan, math.nan, math.nan)
     k1 = result.curvature_bar[index][mask, 0]
     offset = 4.0 * math.pi / result.ring_length_bar
-    return float(np.max(np.abs(k1)) / offset)
+    return SideCurvature(float(np.mean(k1)), float(np.max(k1) - np.min(k1)), float(np.max(np.abs(k1)) / offset))
 
 
 def folded_shape(result: FoldResult, index: int = -1, *,
@@ -273,7 +274,7 @@ def folded_shape(result: FoldResult, index: int = -1, *,
     outline = shape.project_to_plane(conf.resampled(outline_subdivisions))
     turning = shape.turning_number(outline)
     area = shape.filled_area(outline)
-    ratio = _side_curvature_ratio(result, index)
+    ratio = folded_side_curvature(result, index).ratio
     contacts = shape.find_self_contacts(pts, result.section.height)
     return FoldedShape(
         theta=float(conf.theta), loops=int(round(abs(turning))), turning_number=float(turning),
@@ -281,6 +282,34 @@ def folded_shape(result: FoldResult, index: int = -1, *,
         straight_sides=bool(ratio <= STRAIGHT_SIDE_TOLERANCE) if math.isfinite(ratio) else False,
         side_curvature_ratio=ratio, self_intersecting=bool(contacts), contacts=tuple(contacts),
     )
+
+
+def force_free_folded_energy(result: FoldResult) -> float:
+    """Energy ``8 pi^2 alpha R0 / L_ring`` of the force-free folded ring (normalized, SPEC 6).
+
+    A ring that folds ends at ``theta = pi`` in a flat state whose curvature is the natural
+    one shifted by ``4 pi / L_ring`` everywhere; this is its bending energy, from the stored
+    stiffness and ring length alone.
+    """
+    return 8.0 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar
+
+
+def frame_indices(result: FoldResult, frames: int = 36) -> np.ndarray:
+    """Path indices of ``frames`` snapshots, even in path arclength (animations, exports).
+
+    Even spacing in arclength rather than in ``theta`` keeps the frames dense where the
+    ring changes shape quickly at an almost constant angle (near a snap). Always starts
+    at the flat ring and ends at the last path point; no index repeats (so there may be
+    fewer than ``frames`` on a short path).
+    """
+    p = result.path
+    if len(p) == 0:
+        raise ValueError(f"the fold of {result.ring.description} has an empty path; nothing to take frames of")
+    if frames < 2:
+        raise ValueError(f"frames must be >= 2, got {frames}")
+    s = np.linspace(p.arclength[0], p.arclength[-1], frames)
+    idx = np.round(np.interp(s, p.arclength, np.arange(len(p)))).astype(int)
+    return np.unique(idx)
 
 
 def _model_description(result: FoldResult) -> str:
@@ -318,13 +347,14 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
     return FoldSummary(
         description=ring.description,
         model=result.model.value,
-        status=result.status.value,
+        status=result.status.outcome,
+        stop_reason=result.status.value,
         message=result.message,
         wall_seconds=result.wall_seconds,
         peak_moment=peak.moment_bar,
         theta_at_peak=peak.theta,
         energy_at_pi=float(p.energy_bar[-1]) if reached_pi else math.nan,
-        energy_at_pi_force_free=8.0 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar,
+        energy_at_pi_force_free=force_free_folded_energy(result),
         moment_at_end=float(p.moment_bar[-1]) if len(p) else math.nan,
         theta_end=float(p.theta[-1]) if len(p) else math.nan,
         zero_crossings=tuple(th for th, _ in zero_crossings(result)),

@@ -38,6 +38,8 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
+from .interpolation import hermite, hermite_stationary_points
+
 __all__ = [
     "Branch",
     "ContinuationProblem",
@@ -557,14 +559,10 @@ def _detect(cols, special, tangent, det_new, s_new, lam_new):
     h = s_new - s_old
     if tl_old * tl_new < 0.0:
         # cubic Hermite lam(s): derivative is quadratic in the local coordinate u in [0, 1]
-        a, b = lam_old, lam_new
         ma, mb = tl_old * h, tl_new * h
-        c2 = 3 * (b - a) - 2 * ma - mb
-        c3 = 2 * (a - b) + ma + mb
-        roots = np.roots([3 * c3, 2 * c2, ma])
-        roots = [r.real for r in roots if abs(r.imag) < 1e-12 and 0.0 <= r.real <= 1.0]
+        roots = hermite_stationary_points(lam_old, lam_new, ma, mb, imag_tol=1e-12)
         u = roots[0] if roots else ma / (ma - mb)
-        lam_tp = a + ma * u + c2 * u * u + c3 * u**3
+        lam_tp = hermite(lam_old, lam_new, ma, mb, u)
         special.append(SpecialPoint(SpecialPointKind.TURNING_POINT, i, s_old + u * h, float(lam_tp)))
     elif det_old != det_new:
         special.append(SpecialPoint(SpecialPointKind.BRANCH_POINT, i, s_old + 0.5 * h, 0.5 * (lam_old + lam_new)))

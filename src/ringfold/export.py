@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._version import __version__
 from .results import FoldResult
 
 __all__ = ["NETCDF_ENGINE", "to_dataset", "write_netcdf", "write_vtk", "write_vtk_configuration"]
@@ -38,12 +39,11 @@ _PATH_COLUMNS = ("moment_bar", "energy_bar", "dtheta_ds", "dmoment_ds", "denergy
 
 def _attrs(result: FoldResult) -> dict:
     """Scalar NetCDF attributes: the specifications and provenance of the fold."""
-    from . import __version__
-
     st = result.stiffness
     attrs = {
         "title": f"ringfold fold of {result.ring.description}",
-        "ringfold_version": __version__,
+        "ringfold_version": result.version,
+        "exported_by": f"ringfold {__version__}",
         "ring": result.ring.description,
         "ring_spec": repr(result.ring),
         "model": result.model.value,

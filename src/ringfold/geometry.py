@@ -26,6 +26,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .units import MM
+
 __all__ = [
     "ArcChainRing",
     "CircleRing",
@@ -733,7 +735,7 @@ class ArcChainRing(Ring):
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"unknown ring keys {sorted(unknown)}; allowed: {sorted(known)}")
-        mm = 1e-3
+        mm = MM
         pieces = []
         for k, item in enumerate(data.get("pieces", [])):
             if not isinstance(item, dict) or len(item) != 1:

@@ -1,22 +1,32 @@
-"""Writing fold results to files: curves as CSV, summaries as JSON.
+"""Writing fold results to files: curves as CSV, summaries as JSON, stored folds; cache keys.
 
 Contract: serialize stored results; never recompute. NaN and infinities become JSON
-``null``; numpy scalars become Python numbers.
+``null``; numpy scalars become Python numbers. Files that other runs read back (stored
+folds, journals, stores) are written atomically: to a temporary file in the same folder,
+flushed to disk, then renamed over the target, so a crash never leaves half a file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import json
 import math
+import os
+import pickle
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
+from ._version import __version__
 from .analysis import FoldSummary
-from .results import FoldResult
+from .results import NUMERICS_REVISION, FoldResult
 
-__all__ = ["json_ready", "load_result", "save_result", "spec_key", "summary_to_json", "write_curves_csv", "write_summary_json"]
+__all__ = ["atomic_path", "json_ready", "load_result", "remove_stale_temporaries", "save_result", "spec_key",
+           "summary_to_json", "write_curves_csv", "write_summary_json", "write_text_atomic"]
 
 
 def json_ready(value):
@@ -72,34 +82,60 @@ def spec_key(*specs) -> str:
     fields), the package version and :data:`ringfold.results.NUMERICS_REVISION`, so a
     cached result is reused only for the same inputs computed by the same numerics.
     """
-    import hashlib
-
-    from . import __version__
-    from .results import NUMERICS_REVISION
-
     text = "|".join([__version__, str(NUMERICS_REVISION)] + [repr(s) for s in specs])
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def save_result(result: FoldResult, path: str | Path) -> Path:
-    """Store a :class:`FoldResult` (pickle, written atomically: a crash leaves no partial file)."""
-    import os
-    import pickle
-    import tempfile
+#: Suffix of the temporary files of :func:`atomic_path` (``<name>.<random>.tmp``).
+TEMPORARY_SUFFIX = ".tmp"
 
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path next to ``path``; renamed over ``path`` when the block succeeds.
+
+    Write the file at the yielded path (any writer: ``open``, xarray, ...). On success it
+    is flushed to disk and atomically replaces ``path``; on any exception (including
+    ``KeyboardInterrupt``) the temporary file is removed and ``path`` is untouched.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=TEMPORARY_SUFFIX)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def remove_stale_temporaries(folder: str | Path) -> None:
+    """Delete the temporary files an interrupted :func:`atomic_path` left in ``folder``."""
+    folder = Path(folder)
+    if folder.is_dir():
+        for tmp in folder.glob(f"*{TEMPORARY_SUFFIX}"):
+            tmp.unlink(missing_ok=True)
+
+
+def save_result(result: FoldResult, path: str | Path) -> Path:
+    """Store a :class:`FoldResult` (pickle, written atomically: a crash leaves no partial file)."""
+    with atomic_path(path) as tmp, tmp.open("wb") as fh:
         pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)
-    return path
+    return Path(path)
 
 
 def load_result(path: str | Path) -> FoldResult:
     """Read a result written by :func:`save_result` (only load files you wrote yourself)."""
-    import pickle
-
     with Path(path).open("rb") as fh:
         result = pickle.load(fh)
     if not isinstance(result, FoldResult):

@@ -21,19 +21,27 @@ from typing import Any
 
 import numpy as np
 
-from .continuation import ContinuationSettings, SpecialPoint
+from ._version import __version__
+from .continuation import Branch, ContinuationSettings, SpecialPoint
+from .continuation import Status as ContinuationStatus
+from .interpolation import hermite_basis
 from .geometry import Ring, SegmentKind
 from .section import Material, Section, Stiffness
 
-__all__ = ["NUMERICS_REVISION", "Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model"]
+__all__ = ["NUMERICS_REVISION", "Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model",
+           "node_segments", "path_from_branch", "result_from_branch", "stopped_message"]
 
 #: Bumped whenever a model's numerics change its results (discretization, tolerances,
 #: stiffness choices); part of every cache key, so stale cached folds are not reused.
 NUMERICS_REVISION = 3
 
 
-class Model(enum.Enum):
-    """Which mechanical model computes the fold."""
+class Model(enum.StrEnum):
+    """Which mechanical model computes the fold.
+
+    A string enum: a member equals its value (``Model.ROD == "rod"``), so JSON, stores and
+    command lines carry the value and compare with it directly.
+    """
 
     ROD = "rod"  # symmetric quarter-ring Kirchhoff rod (SPEC 3)
     DER = "der"  # full-ring discrete elastic rod (SPEC 5)
@@ -41,14 +49,53 @@ class Model(enum.Enum):
 
 
 class FoldStatus(enum.Enum):
-    """Outcome of a fold."""
+    """Outcome of a fold: completed, or why the path stopped before ``theta_end``.
 
-    COMPLETED = "completed"          # reached theta_end
-    FAILED = "failed"                # continuation stopped early; path kept up to there
+    The continuation engine's stop reasons (:class:`ringfold.continuation.Status`) keep
+    their names; an external solver adds its own. Whatever the reason, the converged
+    part of the path is kept in the result. :attr:`outcome` folds them into
+    ``"completed"`` / ``"failed"`` (the ``status`` of JSON summaries and sweep stores);
+    :attr:`explanation` says in words what happened.
+    """
+
+    COMPLETED = "completed"            # reached theta_end
+    STEP_TOO_SMALL = "step_too_small"  # the continuation step fell below its minimum
+    MAX_STEPS = "max_steps"            # the continuation used its step budget
+    START_FAILED = "start_failed"      # the flat start did not converge
+    TURNED_BACK = "turned_back"        # the path turned back past theta = 0
+    SOLVER_STOPPED = "solver_stopped"  # an external solver (CalculiX) ended before theta_end
+    TIMED_OUT = "timed_out"            # an external solver was stopped by the timeout
 
     @property
     def ok(self) -> bool:
         return self is FoldStatus.COMPLETED
+
+    @property
+    def outcome(self) -> str:
+        """``"completed"`` or ``"failed"``."""
+        return "completed" if self.ok else "failed"
+
+    @property
+    def explanation(self) -> str:
+        """What the status means, in one sentence."""
+        return _STATUS_EXPLANATIONS[self]
+
+    @classmethod
+    def from_continuation(cls, status: ContinuationStatus) -> "FoldStatus":
+        """The fold status of a continuation run's stop reason (same name)."""
+        return cls[ContinuationStatus(status).name]
+
+
+_STATUS_EXPLANATIONS = {
+    FoldStatus.COMPLETED: "the path reached the final bending angle",
+    FoldStatus.STEP_TOO_SMALL: "the path-following step fell below its minimum: the corrector no longer converged "
+                               "(a sharp turn of the path, a bifurcation or a singular Jacobian)",
+    FoldStatus.MAX_STEPS: "the path-following used its whole step budget before the final bending angle",
+    FoldStatus.START_FAILED: "the flat, unloaded start did not converge (the discretized ring is not in equilibrium)",
+    FoldStatus.TURNED_BACK: "the path turned back past the flat start instead of folding",
+    FoldStatus.SOLVER_STOPPED: "the external solver stopped before the final bending angle",
+    FoldStatus.TIMED_OUT: "the external solver was stopped by the time limit",
+}
 
 
 @dataclass(frozen=True)
@@ -108,10 +155,7 @@ class Configuration:
         t1 = np.roll(t0, -1, axis=0)
         h = np.diff(np.append(self.s, self.length))[:, None, None]
         u = (np.arange(subdivisions) / subdivisions)[None, :, None]
-        h00 = 2 * u**3 - 3 * u**2 + 1
-        h10 = u**3 - 2 * u**2 + u
-        h01 = -2 * u**3 + 3 * u**2
-        h11 = u**3 - u**2
+        h00, h10, h01, h11 = hermite_basis(u)
         pts = h00 * p0[:, None] + h10 * h * t0[:, None] + h01 * p1[:, None] + h11 * h * t1[:, None]
         return pts.reshape(-1, 3)
 
@@ -165,8 +209,9 @@ class FoldResult:
     special_points : list of SpecialPoint
         Turning and branch points of the path (indices into ``path``).
     status : FoldStatus
+        Completed, or why the path stopped early (:attr:`FoldStatus.explanation`).
     message : str
-        Why the path ended.
+        Why the path ended, with the solver's details (where and what failed).
     wall_seconds : float
         Time of the fold computation alone (no imports, JIT loading, analysis or plots).
     node_s : (n,) ndarray
@@ -183,6 +228,8 @@ class FoldResult:
         ``(k1, k2, k3) R0`` at the nodes (at joints ``k1`` belongs to either side).
     model_data : dict
         Model-specific extras (e.g. the rod model's quarter states).
+    version : str
+        The ringfold version that computed it (provenance, with ``options``).
     """
 
     ring: Ring
@@ -204,6 +251,7 @@ class FoldResult:
     frames: np.ndarray = field(repr=False)
     curvature_bar: np.ndarray = field(repr=False)
     model_data: dict = field(default_factory=dict, repr=False)
+    version: str = __version__
 
     @property
     def theta(self) -> np.ndarray:
@@ -245,3 +293,61 @@ class FoldResult:
         return int(np.argmin(np.abs(self.path.theta - theta)))
 
 
+
+
+# --- shared by the models' result assembly -----------------------------------------
+
+def node_segments(ring: Ring, s: np.ndarray) -> np.ndarray:
+    """Index into ``ring.segments`` of the piece each arc length ``s`` (m, from ``A``) lies on.
+
+    A node exactly at a joint belongs to the piece that starts there (the relative and
+    absolute slacks absorb the round-off of arc lengths summed along the chain).
+    """
+    ends = np.cumsum([seg.length for seg in ring.segments])
+    return np.minimum(np.searchsorted(ends, s * (1 + 1e-12) + 1e-15 * ring.length, side="right"),
+                      len(ring.segments) - 1)
+
+
+def path_from_branch(branch: Branch, frame_error: np.ndarray,
+                     lowest_eigenvalue: np.ndarray | None = None) -> FoldPath:
+    """The :class:`FoldPath` of a continuation branch whose observables are ``[M_bar, U_bar]``."""
+    if len(branch):
+        obs, dobs = branch.observables, branch.observables_ds
+    else:
+        obs = dobs = np.zeros((0, 2))
+    return FoldPath(
+        theta=branch.lam, moment_bar=obs[:, 0], energy_bar=obs[:, 1], dtheta_ds=branch.tangent_lam,
+        dmoment_ds=dobs[:, 0], denergy_ds=dobs[:, 1], arclength=branch.s,
+        stability_parity=branch.stability_parity, residual_norm=branch.residual_norm,
+        frame_error=np.asarray(frame_error, dtype=float), iterations=branch.iterations,
+        lowest_eigenvalue=lowest_eigenvalue,
+    )
+
+
+def result_from_branch(branch: Branch, *, model: Model, ring: Ring, section: Section, material: Material,
+                       loading: Loading, options: Any, continuation: ContinuationSettings, stiffness: Stiffness,
+                       wall_seconds: float, node_s: np.ndarray, points: np.ndarray, frames: np.ndarray,
+                       curvature_bar: np.ndarray, frame_error: np.ndarray,
+                       lowest_eigenvalue: np.ndarray | None = None, model_data: dict | None = None) -> FoldResult:
+    """The :class:`FoldResult` of a model that followed its path with the continuation engine.
+
+    The branch's stop reason becomes the :class:`FoldStatus`, a stopped path's message says
+    where the kept part ends, and the nodes get their segments (:func:`node_segments`).
+    """
+    status = FoldStatus.from_continuation(branch.status)
+    message = branch.message if status.ok else stopped_message(branch.message, branch.lam)
+    return FoldResult(
+        ring=ring, section=section, material=material, loading=loading, model=model, options=options,
+        continuation=continuation, stiffness=stiffness,
+        path=path_from_branch(branch, frame_error, lowest_eigenvalue), special_points=list(branch.special_points),
+        status=status, message=message, wall_seconds=wall_seconds, node_s=node_s,
+        node_segment=node_segments(ring, node_s), points=points, frames=frames, curvature_bar=curvature_bar,
+        model_data=dict(model_data or {}),
+    )
+
+
+def stopped_message(message: str, theta: np.ndarray) -> str:
+    """``message`` with where the kept part of a stopped path ends."""
+    if len(theta):
+        return f"{message}; path kept up to theta = {float(np.max(theta)):.4f} rad"
+    return message

@@ -1,5 +1,12 @@
-"""The full-ring discrete elastic rod (SPEC section 5)."""
+"""The full-ring discrete elastic rod (SPEC 5): no symmetry assumed.
 
-from .model import DEROptions, DiscreteRingProblem
+Modules: :mod:`~ringfold.der.options` (the settings, light to import),
+:mod:`~ringfold.der._kernels` (compiled energy, gradient and sparse Hessian),
+:mod:`~ringfold.der.model` (mesh and continuation problem), :mod:`~ringfold.der.solve`
+(the fold, with stability). This package imports nothing of :mod:`ringfold.rod` or
+:mod:`ringfold.fe`.
+"""
 
-__all__ = ["DEROptions", "DiscreteRingProblem"]
+from .options import DEROptions
+
+__all__ = ["DEROptions"]

@@ -8,7 +8,6 @@ eigenvalues of the constrained Hessian at every accepted point, and return the s
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -17,11 +16,11 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from ..continuation import ContinuationSettings, continue_branch
-from ..continuation import Status as ContinuationStatus
 from ..geometry import Ring
-from ..results import FoldPath, FoldResult, FoldStatus, Loading, Model
+from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
-from .model import DEROptions, DiscreteRingProblem
+from .model import DiscreteRingProblem
+from .options import DEROptions
 
 __all__ = ["DEFAULT_CONTINUATION", "lowest_eigenvalues", "solve"]
 
@@ -88,25 +87,11 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     s = (problem.s_nodes - ring.loading_points[0].s) % ring.length
     order = np.argsort(s, kind="stable")
     s = s[order]
-    ends = np.cumsum([seg.length for seg in ring.segments])
-    node_segment = np.minimum(np.searchsorted(ends, s * (1 + 1e-12) + 1e-15 * ring.length, side="right"),
-                              len(ring.segments) - 1)
-    obs, dobs = (branch.observables, branch.observables_ds) if p else (np.zeros((0, 2)), np.zeros((0, 2)))
-    path = FoldPath(
-        theta=branch.lam, moment_bar=obs[:, 0], energy_bar=obs[:, 1], dtheta_ds=branch.tangent_lam,
-        dmoment_ds=dobs[:, 0], denergy_ds=dobs[:, 1], arclength=branch.s,
-        stability_parity=branch.stability_parity, residual_norm=branch.residual_norm,
-        frame_error=qnorm_err, iterations=branch.iterations, lowest_eigenvalue=eigs[:, 0],
-    )
-    status = FoldStatus.COMPLETED if branch.status is ContinuationStatus.COMPLETED else FoldStatus.FAILED
-    message = branch.message
-    if status is not FoldStatus.COMPLETED and p:
-        message = f"{message}; path kept up to theta = {branch.lam.max():.4f} rad"
-    return FoldResult(
-        ring=ring, section=section, material=material, loading=loading, model=Model.DER, options=options,
-        continuation=settings, stiffness=stiffness, path=path, special_points=list(branch.special_points),
-        status=status, message=message, wall_seconds=wall, node_s=s, node_segment=node_segment,
-        points=points[:, order] * ring.R0, frames=frames[:, order], curvature_bar=curvature[:, order],
+    return result_from_branch(
+        branch, model=Model.DER, ring=ring, section=section, material=material, loading=loading, options=options,
+        continuation=settings, stiffness=stiffness, wall_seconds=wall, node_s=s, points=points[:, order] * ring.R0,
+        frames=frames[:, order], curvature_bar=curvature[:, order], frame_error=qnorm_err,
+        lowest_eigenvalue=eigs[:, 0],
         model_data={"loading_moments": moments, "lowest_eigenvalues": eigs, "unknowns": branch.x,
                     "edge_lengths_bar": problem.ell, "nodes": N, "stretch_stiffness_bar": k_s},
     )

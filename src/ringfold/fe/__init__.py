@@ -1,26 +1,25 @@
-"""Finite-element cross-check through CalculiX (issue #6).
+"""Finite-element cross-check through CalculiX (``ccx``).
 
 Write a CalculiX (Abaqus-syntax) input deck of a ring's fold (:func:`fold_deck`), run it
 with ``ccx`` (:func:`solve`, which installs nothing: ``ccx`` must be on ``PATH``; Debian
 package ``calculix-ccx``) and get the same :class:`~ringfold.results.FoldResult` as the
-other models (``model = Model.FE``), so analysis, plots and comparisons work unchanged;
-:func:`compare` tabulates folds of one ring by several models.
+other models (``model = Model.FE``), so analysis, plots and comparisons work unchanged.
 
 >>> from ringfold import PolygonRing
 >>> from ringfold.fe import FEOptions, fold_deck, solve
 >>> deck = fold_deck(PolygonRing(6, -1.8), options=FEOptions(element_size=5e-3))
 >>> result = solve(PolygonRing(6, -1.8), options=FEOptions(element_size=5e-3))  # doctest: +SKIP
 
-Modules: :mod:`~ringfold.fe.deck` (meshes and decks, pure), :mod:`~ringfold.fe.run`
-(finding and running ccx, reading its files), :mod:`~ringfold.fe.calibration` (the
-twist test that corrects the expanded beam's torsional stiffness),
-:mod:`~ringfold.fe.solve` (the fold), :mod:`~ringfold.fe.compare` (model comparison),
-:mod:`~ringfold.fe.cli` (``ringfold fe export|run``, ``ringfold compare``).
+Modules: :mod:`~ringfold.fe.options` (settings), :mod:`~ringfold.fe.deck` (meshes and
+decks, pure), :mod:`~ringfold.fe.run` (finding and running ccx, reading its files),
+:mod:`~ringfold.fe.calibration` (the twist test that corrects the expanded beam's
+torsional stiffness), :mod:`~ringfold.fe.solve` (the fold). Comparing models is
+:mod:`ringfold.compare`; the commands are :mod:`ringfold.cli.fe`.
 """
 
 from .calibration import CalibrationError, TorsionCalibrationResult, calibrate_torsion
-from .compare import Comparison, compare, format_comparison
-from .deck import BeamMesh, Deck, FEOptions, ModelPart, TorsionCalibration, beam_mesh, fold_deck, twist_test_deck
+from .deck import BeamMesh, Deck, beam_mesh, fold_deck, twist_test_deck
+from .options import FEOptions, ModelPart, TorsionCalibration
 from .run import CcxNotFound, CcxRun, find_ccx, run_ccx
 from .solve import solve
 
@@ -29,7 +28,6 @@ __all__ = [
     "CalibrationError",
     "CcxNotFound",
     "CcxRun",
-    "Comparison",
     "Deck",
     "FEOptions",
     "ModelPart",
@@ -37,10 +35,8 @@ __all__ = [
     "TorsionCalibrationResult",
     "beam_mesh",
     "calibrate_torsion",
-    "compare",
     "find_ccx",
     "fold_deck",
-    "format_comparison",
     "run_ccx",
     "solve",
     "twist_test_deck",

@@ -30,7 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..section import Material, Section, Stiffness
-from .deck import MM, twist_test_deck
+from ..units import MM
+from .deck import twist_test_deck
 from .run import read_dat_totals, run_ccx
 
 __all__ = ["CalibrationError", "TorsionCalibrationResult", "calibrate_torsion", "measure_torsional_stiffness"]

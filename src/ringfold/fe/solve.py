@@ -42,10 +42,12 @@ import numpy as np
 
 from .. import shape
 from ..geometry import Ring
-from ..results import FoldPath, FoldResult, FoldStatus, Loading, Model
+from ..results import FoldPath, FoldResult, FoldStatus, Loading, Model, node_segments, stopped_message
 from ..section import Material, Section, Stiffness
 from .calibration import TorsionCalibrationResult, calibrate_torsion
-from .deck import MM, BeamMesh, Deck, FEOptions, ModelPart, TorsionCalibration, beam_mesh, fold_deck
+from ..units import MM
+from .deck import BeamMesh, Deck, beam_mesh, fold_deck
+from .options import FEOptions, ModelPart, TorsionCalibration
 from .run import CcxRun, read_dat_totals, read_frd_displacements, read_sta_iterations, run_ccx
 
 __all__ = ["curvatures_from_frames", "solve"]
@@ -209,7 +211,7 @@ def solve(ring: Ring, section: Section = Section(), material: Material = Materia
         Working folder for the deck and ccx's files (kept); a temporary folder that is
         removed afterwards when omitted.
     timeout
-        Seconds allowed for the fold run (the result is then ``FAILED`` with the
+        Seconds allowed for the fold run (the result is then ``TIMED_OUT`` with the
         converged part of the path).
     progress
         Called with the fraction of ``theta_end`` reached.
@@ -220,7 +222,7 @@ def solve(ring: Ring, section: Section = Section(), material: Material = Materia
     Returns
     -------
     FoldResult
-        ``model = Model.FE``. A failed or stopped ccx run is ``FoldStatus.FAILED`` with
+        ``model = Model.FE``. A failed or stopped ccx run is ``FoldStatus.SOLVER_STOPPED`` (or ``TIMED_OUT``) with
         ccx's reason and the converged increments. ``model_data``: ``deck`` (text),
         ``poisson_ratio`` (the deck's), ``calibration``, ``mesh``, ``time`` (step time of
         each path point, s), ``kinetic_energy_bar``, ``max_kinetic_to_strain`` (largest
@@ -314,9 +316,6 @@ def _result_from_files(ring, section, material, loading, options: FEOptions, sti
     i_s = int(np.argmin(np.abs(s - 0.75 * ring.length)))
     points = points - points[:, i_s:i_s + 1] * np.array([1.0, 0.0, 1.0])
     curvature_bar = curvatures_from_frames(frames_full, s, ring.length) * R0
-    ends = np.cumsum([seg.length for seg in ring.segments])
-    node_segment = np.minimum(np.searchsorted(ends, s * (1 + 1e-12) + 1e-15 * ring.length, side="right"),
-                              len(ring.segments) - 1)
     # U is even about theta = 0 and, for a planar folded state, about theta = pi (module docstring)
     at_pi = abs(theta[-1] - math.pi) < 1e-9 and shape.planarity(points[-1]) < PLANAR_TOLERANCE
     at_zero = theta[0] == 0.0
@@ -339,15 +338,15 @@ def _result_from_files(ring, section, material, loading, options: FEOptions, sti
     if run.ok and reached:
         status, message = FoldStatus.COMPLETED, f"reached theta_end = {deck.theta_end:.4f} rad"
     else:
-        status = FoldStatus.FAILED
+        status = FoldStatus.TIMED_OUT if run.timed_out else FoldStatus.SOLVER_STOPPED
         why = run.message if not run.ok else "ccx stopped before the end of the step"
-        message = f"{why}; path kept up to theta = {theta[-1]:.4f} rad"
+        message = stopped_message(why, theta)
     # kinetic energy against the strain energy scale of the fold: small when quasi-static
     K_over_U = float(np.nanmax(kinetic_bar) / np.max(energy_bar)) if len(t) > 1 and np.max(energy_bar) > 0 else math.nan
     return FoldResult(
         ring=ring, section=section, material=material, loading=loading, model=Model.FE, options=options,
         continuation=None, stiffness=stiffness, path=path, special_points=[], status=status, message=message,
-        wall_seconds=run.seconds, node_s=s, node_segment=node_segment, points=points, frames=frames_full,
+        wall_seconds=run.seconds, node_s=s, node_segment=node_segments(ring, s), points=points, frames=frames_full,
         curvature_bar=curvature_bar,
         model_data={"deck": deck.text, "poisson_ratio": deck.poisson_ratio, "calibration": calibration,
                     "ccx_seconds": run.seconds, "ccx_cpu_seconds": run.cpu_seconds, "ccx_message": run.message, "kinetic_energy_bar": kinetic_bar,

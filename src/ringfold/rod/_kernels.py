@@ -25,7 +25,10 @@ import numpy as np
 from numba import njit
 
 NSTATE = 13  # unknowns per segment (u is not one)
+WIDTH = NSTATE + 1  # a stored state: the unknowns and u
 IDX_K1, IDX_K3, IDX_P2, IDX_Q0, IDX_U = 3, 5, 7, 9, 13
+#: Column blocks of a state: internal force, curvatures, position, quaternion.
+N_SLICE, K_SLICE, P_SLICE, Q_SLICE = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 13)
 
 
 @njit(cache=True, fastmath=False)
@@ -88,41 +91,42 @@ def _rhs_var(y, P, k10, alpha, beta, dy, dP):
 
 @njit(cache=True, fastmath=False)
 def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
-    """RK4 over one segment of normalized ``length`` from ``y0`` (13 values, ``u = 0``).
+    """RK4 over one segment of normalized ``length`` from ``y0`` (``NSTATE`` values, ``u = 0``).
 
-    Writes the end state (14) into ``y_end`` and ``d y_end / d y0`` (14 x 13) into ``P_end``.
+    Writes the end state (``WIDTH``) into ``y_end`` and ``d y_end / d y0`` (``WIDTH x NSTATE``) into
+    ``P_end``.
     """
-    n = 14
+    n = WIDTH
     y = np.zeros(n)
-    y[:13] = y0
-    P = np.zeros((n, 13))
-    for i in range(13):
+    y[:NSTATE] = y0
+    P = np.zeros((n, NSTATE))
+    for i in range(NSTATE):
         P[i, i] = 1.0
     h = length / nsteps
     k1y = np.empty(n); k2y = np.empty(n); k3y = np.empty(n); k4y = np.empty(n)
-    k1P = np.empty((n, 13)); k2P = np.empty((n, 13)); k3P = np.empty((n, 13)); k4P = np.empty((n, 13))
-    ys = np.empty(n); Ps = np.empty((n, 13))
+    k1P = np.empty((n, NSTATE)); k2P = np.empty((n, NSTATE)); k3P = np.empty((n, NSTATE)); k4P = np.empty((n, NSTATE))
+    ys = np.empty(n); Ps = np.empty((n, NSTATE))
     for _ in range(nsteps):
         _rhs_var(y, P, k10, alpha, beta, k1y, k1P)
         for i in range(n):
             ys[i] = y[i] + 0.5 * h * k1y[i]
-            for c in range(13):
+            for c in range(NSTATE):
                 Ps[i, c] = P[i, c] + 0.5 * h * k1P[i, c]
         _rhs_var(ys, Ps, k10, alpha, beta, k2y, k2P)
         for i in range(n):
             ys[i] = y[i] + 0.5 * h * k2y[i]
-            for c in range(13):
+            for c in range(NSTATE):
                 Ps[i, c] = P[i, c] + 0.5 * h * k2P[i, c]
         _rhs_var(ys, Ps, k10, alpha, beta, k3y, k3P)
         for i in range(n):
             ys[i] = y[i] + h * k3y[i]
-            for c in range(13):
+            for c in range(NSTATE):
                 Ps[i, c] = P[i, c] + h * k3P[i, c]
         _rhs_var(ys, Ps, k10, alpha, beta, k4y, k4P)
         w = h / 6.0
         for i in range(n):
             y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
-            for c in range(13):
+            for c in range(NSTATE):
                 P[i, c] += w * (k1P[i, c] + 2.0 * k2P[i, c] + 2.0 * k3P[i, c] + k4P[i, c])
     y_end[:] = y
     P_end[:, :] = P
@@ -130,11 +134,11 @@ def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
 
 @njit(cache=True, fastmath=False)
 def segment_states(y0, k10, length, nsteps, alpha, beta):
-    """States (nsteps + 1, 14) at the RK4 nodes of one segment (no sensitivities)."""
-    n = 14
+    """States (nsteps + 1, ``WIDTH``) at the RK4 nodes of one segment (no sensitivities)."""
+    n = WIDTH
     out = np.empty((nsteps + 1, n))
     y = np.zeros(n)
-    y[:13] = y0
+    y[:NSTATE] = y0
     out[0] = y
     h = length / nsteps
     a = np.empty(n); b = np.empty(n); c = np.empty(n); d = np.empty(n); ys = np.empty(n)
@@ -169,18 +173,18 @@ def loading_quaternion(theta, out, dout):
 def quarter_system(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R, J, Jtheta, obs, dobs):
     """Multiple-shooting residual of the symmetric quarter ring and its derivatives.
 
-    ``X`` holds the 13 start values of each of the ``m`` segments. Writes the residual
-    ``R`` (13 m), ``J = dR/dX`` (13 m x 13 m), ``Jtheta = dR/dtheta``, the observables
+    ``X`` holds the ``NSTATE`` start values of each of the ``m`` segments. Writes the residual
+    ``R`` (``NSTATE m``), ``J = dR/dX`` (``NSTATE m x NSTATE m``), ``Jtheta = dR/dtheta``, the observables
     ``obs = [M_bar, U_bar]`` (moment ``-k3`` at the loading point; energy of the whole
-    ring, four quarters) and their gradients ``dobs`` (2 x 13 m).
+    ring, four quarters) and their gradients ``dobs`` (``2 x NSTATE m``).
     """
     m = lengths.shape[0]
     R[:] = 0.0
     J[:, :] = 0.0
     Jtheta[:] = 0.0
     dobs[:, :] = 0.0
-    y_end = np.empty(14)
-    P = np.empty((14, 13))
+    y_end = np.empty(WIDTH)
+    P = np.empty((WIDTH, NSTATE))
     row = 0
     # symmetric end S: p1 = p3 = 0, k3 = 0, q1 = q2 = 0 and N = 0 (or N2 = 0)
     if bc_mode == BC_FORCE_FREE:
@@ -196,50 +200,50 @@ def quarter_system(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R, J, 
     qA = np.empty(4)
     dqA = np.empty(4)
     for j in range(m):
-        col = 13 * j
-        integrate_segment(X[col:col + 13], k10s[j], lengths[j], nsteps[j], alpha, beta, y_end, P)
+        col = NSTATE * j
+        integrate_segment(X[col:col + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta, y_end, P)
         energy += y_end[IDX_U]
-        for c in range(13):
+        for c in range(NSTATE):
             dobs[1, col + c] = 4.0 * P[IDX_U, c]
         if j < m - 1:
             # joint: everything continuous except k1, of which k1 - k1_0 is continuous
-            nxt = col + 13
-            for i in range(13):
+            nxt = col + NSTATE
+            for i in range(NSTATE):
                 v = y_end[i] - X[nxt + i]
                 if i == IDX_K1:
                     v += k10s[j + 1] - k10s[j]
                 R[row + i] = v
-                for c in range(13):
+                for c in range(NSTATE):
                     J[row + i, col + c] = P[i, c]
                 J[row + i, nxt + i] = -1.0
-            row += 13
+            row += NSTATE
         else:
             loading_quaternion(theta, qA, dqA)
             if bc_mode == BC_LITERAL:
                 for i in (0, 1):
                     R[row] = y_end[i]
-                    for c in range(13):
+                    for c in range(NSTATE):
                         J[row, col + c] = P[i, c]
                     row += 1
             R[row] = y_end[IDX_P2]
-            for c in range(13):
+            for c in range(NSTATE):
                 J[row, col + c] = P[IDX_P2, c]
             row += 1
             for i in range(4):
                 R[row] = y_end[IDX_Q0 + i] - qA[i]
-                for c in range(13):
+                for c in range(NSTATE):
                     J[row, col + c] = P[IDX_Q0 + i, c]
                 Jtheta[row] = -dqA[i]
                 row += 1
             obs[0] = -y_end[IDX_K3]
-            for c in range(13):
+            for c in range(NSTATE):
                 dobs[0, col + c] = -P[IDX_K3, c]
     obs[1] = 4.0 * energy
 
 
 @njit(cache=True, fastmath=False)
 def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
-    """States at every RK4 node of every segment, stacked: (sum(nsteps + 1), 14).
+    """States at every RK4 node of every segment, stacked: ``(sum(nsteps + 1), WIDTH)``.
 
     Joints appear twice (end of one segment, start of the next) because ``k1`` jumps
     there; ``u`` restarts at zero on each segment.
@@ -248,10 +252,10 @@ def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
     total = 0
     for j in range(m):
         total += nsteps[j] + 1
-    out = np.empty((total, 14))
+    out = np.empty((total, WIDTH))
     row = 0
     for j in range(m):
-        block = segment_states(X[13 * j:13 * j + 13], k10s[j], lengths[j], nsteps[j], alpha, beta)
+        block = segment_states(X[NSTATE * j:NSTATE * j + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta)
         out[row:row + nsteps[j] + 1] = block
         row += nsteps[j] + 1
     return out

@@ -16,68 +16,16 @@ This module does not follow paths or interpret results (see :mod:`ringfold.fold`
 
 from __future__ import annotations
 
-import enum
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..continuation import Evaluation
 from ..geometry import Ring, SegmentKind
 from . import _kernels as K
+from .options import RodOptions, SymmetricEnd
 
 __all__ = ["QuarterRodProblem", "RodOptions", "SymmetricEnd"]
-
-
-class SymmetricEnd(enum.Enum):
-    """Force condition imposed at the symmetric end ``S``.
-
-    ``FORCE_FREE`` imposes ``N = 0`` there (and drops ``N1 = N2 = 0`` at the loading point,
-    then implied): equivalent on the symmetric path and free of the rank loss of the
-    literal conditions when the section at ``S`` has turned by 90 degrees (SPEC 7).
-    ``LITERAL`` imposes the conditions as written in SPEC 3 (``N2 = 0`` at ``S``,
-    ``N1 = N2 = 0`` at ``A``).
-    """
-
-    FORCE_FREE = "force_free"
-    LITERAL = "literal"
-
-
-@dataclass(frozen=True)
-class RodOptions:
-    """Discretization of the rod model.
-
-    Parameters
-    ----------
-    max_step_length
-        Largest RK4 step as a fraction of ``R0``.
-    max_step_turning
-        Largest natural tangent turning per RK4 step (rad); limits steps in the short,
-        sharply curved corners (SPEC 7).
-    min_steps
-        Fewest RK4 steps on any non-empty segment.
-    symmetric_end
-        :class:`SymmetricEnd` condition.
-    """
-
-    max_step_length: float = 0.05
-    max_step_turning: float = 0.1
-    min_steps: int = 2
-    symmetric_end: SymmetricEnd = SymmetricEnd.FORCE_FREE
-
-    def __post_init__(self) -> None:
-        for name in ("max_step_length", "max_step_turning"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"RodOptions.{name} must be positive, got {v!r}")
-        if int(self.min_steps) < 1:
-            raise ValueError(f"RodOptions.min_steps must be >= 1, got {self.min_steps!r}")
-        object.__setattr__(self, "symmetric_end", SymmetricEnd(self.symmetric_end))
-
-    def refined(self, factor: float) -> "RodOptions":
-        """A copy with both step limits divided by ``factor``."""
-        return RodOptions(self.max_step_length / factor, self.max_step_turning / factor,
-                          self.min_steps, self.symmetric_end)
 
 
 class QuarterRodProblem:
@@ -109,7 +57,7 @@ class QuarterRodProblem:
             steps.append(max(options.min_steps, n) if L > 0 else 1)
         self.nsteps = np.array(steps, dtype=np.int64)
         self.m = len(segments)
-        self.size = 13 * self.m
+        self.size = K.NSTATE * self.m
         self._bc = K.BC_FORCE_FREE if options.symmetric_end is SymmetricEnd.FORCE_FREE else K.BC_LITERAL
         n = self.size
         self._R = np.empty(n)
@@ -135,10 +83,10 @@ class QuarterRodProblem:
         y, z = float(self.ring.symmetric_point[1] / self.ring.R0), 0.0
         psi = 0.0
         for j, (L, k) in enumerate(zip(self.lengths, self.k10)):
-            base = 13 * j
-            X[base + 3] = k
-            X[base + 7], X[base + 8] = y, z
-            X[base + 9], X[base + 10] = math.cos(0.5 * psi), math.sin(0.5 * psi)
+            base = K.NSTATE * j
+            X[base + K.IDX_K1] = k
+            X[base + K.IDX_P2], X[base + K.IDX_P2 + 1] = y, z
+            X[base + K.IDX_Q0], X[base + K.IDX_Q0 + 1] = math.cos(0.5 * psi), math.sin(0.5 * psi)
             # advance along the arc: tangent (dy, dz) = (-sin psi, cos psi)
             dpsi = k * L
             if abs(dpsi) < 1e-12:
@@ -151,7 +99,7 @@ class QuarterRodProblem:
         return X
 
     def states(self, X: np.ndarray) -> np.ndarray:
-        """States (nodes, 14) at every RK4 node of the quarter, segment after segment."""
+        """States ``(nodes, K.WIDTH)`` at every RK4 node of the quarter, segment after segment."""
         return K.quarter_states(np.ascontiguousarray(X, dtype=float), self.lengths, self.k10, self.nsteps,
                                 self.alpha, self.beta)
 

@@ -13,13 +13,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..continuation import Branch, ContinuationSettings, continue_branch
-from ..continuation import Status as ContinuationStatus
+from ..continuation import ContinuationSettings, continue_branch
 from ..geometry import Ring
 from ..rotations import frames_from_quaternions
-from ..results import FoldPath, FoldResult, FoldStatus, Loading, Model
+from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
-from .model import QuarterRodProblem, RodOptions
+from . import _kernels as K
+from .model import QuarterRodProblem
+from .options import RodOptions
 
 __all__ = ["solve"]
 
@@ -35,7 +36,7 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
 
     Parameters
     ----------
-    states : (p, nodes, 14) ndarray
+    states : (p, nodes, K.WIDTH) ndarray
         Quarter states per path point (normalized).
     node_s : (nodes,) ndarray
         Normalized arc length of the quarter nodes from ``S``.
@@ -50,9 +51,9 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
     keep[1:] = np.diff(node_s) > 0.0
     s_q = node_s[keep]
     y = states[:, keep]
-    p = y[..., 6:9]
-    k = y[..., 3:6]
-    F = frames_from_quaternions(y[..., 9:13])
+    p = y[..., K.P_SLICE]
+    k = y[..., K.K_SLICE]
+    F = frames_from_quaternions(y[..., K.Q_SLICE])
     Lq = s_q[-1]
     mirror2 = np.array([1.0, -1.0, 1.0])
     mirror3 = np.array([1.0, 1.0, -1.0])
@@ -74,8 +75,14 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
 
 
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
-          continuation: ContinuationSettings, progress: Callable[[float], None] | None = None) -> FoldResult:
-    """Fold ``ring`` with the quarter-ring rod model; see :func:`ringfold.fold`."""
+          continuation: ContinuationSettings | None = None,
+          progress: Callable[[float], None] | None = None) -> FoldResult:
+    """Fold ``ring`` with the quarter-ring rod model; see :func:`ringfold.fold`.
+
+    ``continuation`` defaults to :class:`~ringfold.continuation.ContinuationSettings`'s
+    defaults (the rod model's residuals are well scaled: Newton to 1e-10).
+    """
+    continuation = continuation or ContinuationSettings()
     stiffness = Stiffness(section, material)
     problem = QuarterRodProblem(ring, stiffness.alpha, stiffness.beta, options)
     guess = problem.deployed_guess()
@@ -84,39 +91,19 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     problem.states(guess)
     start = time.perf_counter()
     branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
-    states = np.array([problem.states(x) for x in branch.x]) if len(branch) else np.zeros((0, problem.node_count, 14))
+    states = (np.array([problem.states(x) for x in branch.x]) if len(branch)
+              else np.zeros((0, problem.node_count, K.WIDTH)))
     node_s_quarter, node_segment_quarter = problem.node_layout()
     s, points, frames, curvature = full_ring(states, node_s_quarter, ring.R0)
     wall = time.perf_counter() - start
-    ends = np.cumsum([seg.length for seg in ring.segments])
-    node_segment = np.minimum(np.searchsorted(ends, s * (1 + 1e-12) + 1e-15 * ring.length, side="right"),
-                              len(ring.segments) - 1)
-    path = _path_from_branch(branch, states)
-    status = FoldStatus.COMPLETED if branch.status is ContinuationStatus.COMPLETED else FoldStatus.FAILED
-    message = branch.message
-    if status is not FoldStatus.COMPLETED and len(branch):
-        message = f"{message}; path kept up to theta = {branch.lam.max():.4f} rad"
-    return FoldResult(
-        ring=ring, section=section, material=material, loading=loading, model=Model.ROD, options=options,
-        continuation=continuation, stiffness=stiffness, path=path, special_points=list(branch.special_points),
-        status=status, message=message, wall_seconds=wall, node_s=s, node_segment=node_segment,
-        points=points, frames=frames, curvature_bar=curvature,
+    qnorm = (np.abs(np.linalg.norm(states[:, :, K.Q_SLICE], axis=2) - 1.0).max(axis=1) if len(branch)
+             else np.zeros(0))
+    return result_from_branch(
+        branch, model=Model.ROD, ring=ring, section=section, material=material, loading=loading, options=options,
+        continuation=continuation, stiffness=stiffness, wall_seconds=wall, node_s=s, points=points, frames=frames,
+        curvature_bar=curvature, frame_error=qnorm,
         model_data={"quarter_states": states, "quarter_node_s": node_s_quarter,
                     "quarter_node_segment": node_segment_quarter, "quarter_segments": ring.quarter_segments(),
                     "unknowns": branch.x},
     )
 
-
-def _path_from_branch(branch: Branch, states: np.ndarray) -> FoldPath:
-    if len(branch):
-        qnorm = np.abs(np.linalg.norm(states[:, :, 9:13], axis=2) - 1.0).max(axis=1)
-        obs, dobs = branch.observables, branch.observables_ds
-    else:
-        qnorm = np.zeros(0)
-        obs = dobs = np.zeros((0, 2))
-    return FoldPath(
-        theta=branch.lam, moment_bar=obs[:, 0], energy_bar=obs[:, 1], dtheta_ds=branch.tangent_lam,
-        dmoment_ds=dobs[:, 0], denergy_ds=dobs[:, 1], arclength=branch.s,
-        stability_parity=branch.stability_parity, residual_norm=branch.residual_norm,
-        frame_error=qnorm, iterations=branch.iterations,
-    )

@@ -1,0 +1,37 @@
+"""The ``ringfold`` command line: a thin layer over the Python API.
+
+One module per command group: :mod:`~ringfold.cli.fold` (``fold``, ``range``,
+``validate``), :mod:`~ringfold.cli.fe` (``fe export|run``, ``compare``),
+:mod:`~ringfold.cli.study` (``study``, ``export``), :mod:`~ringfold.cli.sweep`
+(``sweep``, ``design-map``, ``inverse``); :mod:`~ringfold.cli.options` (the shared
+options), :mod:`~ringfold.cli.build` (option values to specifications, the units of
+:mod:`ringfold.units`) and :mod:`~ringfold.cli.output` (progress, summaries, files).
+
+Units on the command line are the source study's: lengths in mm, ``E`` in GPa; the
+Python API underneath is SI. Progress goes to stderr; ``--json`` prints only JSON on
+stdout. Bad input exits with status 2 and a message naming the bad value and the
+allowed range. Command modules import the numerics inside the commands, so ``--help``
+and argument errors stay light.
+"""
+
+from __future__ import annotations
+
+import click
+
+from .fe import compare, fe
+from .fold import fold, range_, validate
+from .study import export, study
+from .sweep import design_map, inverse, sweep
+
+__all__ = ["main"]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
+@click.version_option(package_name="ringfold")
+def main() -> None:
+    """Snap-folding of elastic rings (ring origami)."""
+
+
+for _command in (fold, range_, validate, fe, compare, study, export, sweep, inverse, design_map):
+    main.add_command(_command)
+

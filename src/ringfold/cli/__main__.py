@@ -1,0 +1,5 @@
+"""``python -m ringfold.cli``: the ``ringfold`` command."""
+
+from . import main
+
+main()

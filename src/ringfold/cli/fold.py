@@ -1,0 +1,101 @@
+"""``ringfold fold``, ``ringfold range`` and ``ringfold validate``: one ring, its range, the checks.
+
+Contract: thin layers over :func:`ringfold.fold`, :func:`ringfold.analysis.summarize`,
+:func:`ringfold.geometry.admissible_curvature_range` and
+:mod:`ringfold.studies.validation`. Units on the command line are mm and GPa; ``--json``
+prints only the JSON summary on stdout; bad input exits with status 2 and names the
+value and what is allowed; a fold that does not complete exits with status 1 after
+writing what it has.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from ..geometry import SizeConvention
+from .build import build_specs, require_applicable, usage_error
+from .options import pop_ring_values, ring_family_options
+from .output import FractionBar, format_summary, write_fold_outputs
+
+__all__ = ["fold", "range_", "validate"]
+
+
+@click.command()
+@ring_family_options
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-out"),
+              help="Folder for curves.csv, summary.json and the figures.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
+@click.option("--no-figures", is_flag=True, help="Skip the figures (faster).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress display.")
+@click.option("--model", type=click.Choice(["rod", "der", "fe"]), default="rod",
+              help="rod: symmetric quarter-ring Kirchhoff rod; der: full-ring discrete rod (no symmetry assumed); "
+                   "fe: CalculiX beam elements (needs ccx; minutes).")
+@click.option("--nodes", type=int, default=None, help="Nodes of the full-ring model (default 240 per layer).")
+@click.option("--perturbation", type=float, default=0.0,
+              help="Symmetry-breaking curvature imperfection of the full-ring model, in 1/R0.")
+def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring_options):
+    """Fold one ring from theta = 0 to pi and summarize it.
+
+    Example: ringfold fold --polygon 6 --curvature -1.8
+    """
+    ring, section, material = build_specs(pop_ring_values(ring_options))
+    from ..analysis import summarize
+    from ..fold import fold as fold_ring
+    from ..io import summary_to_json
+    from ..results import Model
+
+    model = Model(model)
+    options = None
+    if model is Model.DER:
+        from ..der import DEROptions
+
+        try:
+            options = DEROptions(nodes=nodes, perturbation=perturbation)
+        except ValueError as exc:
+            raise usage_error(exc) from None
+    elif nodes is not None or perturbation:
+        raise click.UsageError("--nodes and --perturbation apply to the full-ring model: add --model der")
+    require_applicable(ring, model, options)
+    show_progress = not quiet and not as_json
+    if show_progress:
+        click.echo(f"folding {ring.description} ...", err=True)
+    t0 = time.perf_counter()
+    with FractionBar(show_progress) as bar:
+        result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
+    summary = summarize(result)
+    files = write_fold_outputs(result, summary, out_dir, figures=not no_figures)
+    if as_json:
+        click.echo(summary_to_json(summary))
+    else:
+        click.echo(format_summary(summary, out_dir=out_dir, files=list(files)))
+        if show_progress:
+            click.echo(f"total time (with analysis and figures) {time.perf_counter() - t0:.2f} s", err=True)
+    if not result.status.ok:
+        sys.exit(1)
+
+
+@click.command("range")
+@click.option("--polygon", "sides", type=int, default=6, help="Number of sides n.")
+@click.option("--size", type=click.Choice([s.value for s in SizeConvention]), default="source")
+def range_(sides, size):
+    """Print the admissible side-curvature range of a regular n-gon."""
+    from ..geometry import admissible_curvature_range
+
+    try:
+        lo, hi = admissible_curvature_range(sides, SizeConvention(size))
+    except ValueError as exc:
+        raise usage_error(exc) from None
+    click.echo(f"{sides}-gon, size convention '{size}': c in [{lo:.6f}, {hi:.6f}]")
+
+
+@click.command()
+@click.option("--size", type=click.Choice([s.value for s in SizeConvention]), default="source")
+def validate(size):
+    """Run the source study's single-layer cases and print computed against reference values."""
+    from ..studies.validation import format_table, validation_rows
+
+    click.echo(format_table(validation_rows(SizeConvention(size))))

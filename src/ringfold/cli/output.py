@@ -1,0 +1,121 @@
+"""What the commands print and write: progress bars, the fold summary, the fold's files.
+
+Contract: presentation only. :class:`FractionBar` shows the progress of one fold
+(fraction of ``theta_end``), :func:`count_bar` the progress of many (designs, folds,
+reports); both are silent when asked to be. :func:`format_summary` is the text summary
+of one fold that every folding command prints; :func:`write_fold_outputs` writes the
+files every folding command writes (``curves.csv``, ``summary.json``, figures).
+Progress goes to stderr; results to stdout.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import click
+
+__all__ = ["FractionBar", "NullBar", "count_bar", "format_summary", "write_fold_outputs"]
+
+
+class NullBar:
+    """A progress bar that shows nothing (``--quiet``, ``--json``)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, n, current_item=None):
+        pass
+
+
+def count_bar(show: bool, length: int, label: str, *, item: bool = False, eta: bool = True):
+    """A click progress bar over ``length`` items on stderr, or a :class:`NullBar`."""
+    if not show or length == 0:
+        return NullBar()
+    kwargs = {"item_show_func": lambda it: it or ""} if item else {}
+    return click.progressbar(length=length, label=label, file=sys.stderr, show_eta=eta, show_pos=True, **kwargs)
+
+
+class FractionBar:
+    """A progress bar over the fraction of ``theta_end`` reached, callable as a fold's ``progress``."""
+
+    def __init__(self, show: bool, label: str = "theta 0 -> pi", *, eta: bool = False):
+        self.bar = click.progressbar(length=1000, label=label, file=sys.stderr, show_eta=eta) if show else None
+        self.done = 0
+
+    def __enter__(self):
+        if self.bar is not None:
+            self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+        return False
+
+    def __call__(self, fraction: float) -> None:
+        n = int(1000 * fraction)
+        if self.bar is not None and n > self.done:
+            self.bar.update(n - self.done)
+            self.done = n
+
+
+def format_summary(summary, *, title: str = "ringfold", model_line: str | None = None,
+                   path_line: str | None = None, extra_lines: Sequence[str] = (), out_dir: Path | None = None,
+                   files: Sequence[str] = ()) -> str:
+    """The text summary of one fold (:class:`~ringfold.analysis.FoldSummary`).
+
+    ``model_line`` and ``path_line`` replace the generic descriptions of the model and of
+    the path (a model with more to say, like the finite elements); ``extra_lines`` are
+    added before the timing.
+    """
+    s = summary
+    pct = 100.0 * s.packing_ratio if math.isfinite(s.packing_ratio) else math.nan
+    model = model_line or s.extra.get("model_description", s.model)
+    path = path_line or (f"{s.path_points} points, max residual {s.max_residual:.1e}, "
+                         f"max frame error {s.max_frame_error:.1e}")
+    lines = [
+        f"{title}: {s.description}",
+        f"  status            {s.status} ({s.message})",
+        f"  model             {model} (alpha = {s.alpha:.4f}, beta = {s.beta:.3f})",
+        f"  path              {path}",
+        f"  snapping point    M_bar = {s.peak_moment:.4f} at theta = {s.theta_at_peak:.4f} rad "
+        f"({math.degrees(s.theta_at_peak):.1f} deg)",
+        f"  energy at pi      U_bar = {s.energy_at_pi:.5f} (force-free folded state: {s.energy_at_pi_force_free:.5f})",
+        f"  zero crossings    {', '.join(f'{t:.4f}' for t in s.zero_crossings) or 'none'} rad",
+        f"  stable states     {', '.join(f'{t:.4f}' for t in s.stable_states)} rad"
+        f"{'  (bistable)' if s.bistable else ''}",
+        f"  energy barrier    {s.energy_barrier:.4f}" if math.isfinite(s.energy_barrier) else "  energy barrier    none",
+        f"  classification    {s.state.value}",
+        f"  folded shape      {s.loops} loop(s), straight sides: {'yes' if s.straight_sides else 'no'}, "
+        f"self-intersecting: {'yes' if s.self_intersecting else 'no'}",
+        f"  packing ratio     {pct:.2f} % of the deployed area",
+    ]
+    if s.admissible_curvature:
+        lo, hi = s.admissible_curvature
+        lines.append(f"  admissible c      [{lo:.4f}, {hi:.4f}]")
+    lines += list(extra_lines)
+    lines.append(f"  fold time         {1e3 * s.wall_seconds:.1f} ms")
+    if out_dir is not None:
+        lines.append(f"  written to        {out_dir}/ ({', '.join(sorted(files))})")
+    return "\n".join(lines)
+
+
+def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, **extra) -> dict[str, Path]:
+    """Write ``curves.csv``, ``summary.json`` (with ``extra`` keys) and the figures; ``{name: path}``."""
+    from ..io import write_curves_csv, write_summary_json
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {"curves.csv": write_curves_csv(result, out_dir / "curves.csv"),
+             "summary.json": write_summary_json(summary, out_dir / "summary.json", **extra)}
+    if figures:
+        from ..plotting import save_figures
+
+        for path in save_figures(result, out_dir).values():
+            files[path.name] = path
+    return files

@@ -1,0 +1,237 @@
+"""Command-line front end of studies and data export: ``ringfold study`` and ``ringfold export``.
+
+Contract: parse options, run :func:`ringfold.studies.run_studies` with a progress bar,
+write the reports (:mod:`ringfold.report`) and optionally the data files
+(:mod:`ringfold.export`), and print a short summary. Bad input exits with status 2 and names the value; a
+study with a fold that raised or did not complete exits with status 1 after writing
+its report.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .output import count_bar
+
+__all__ = ["export", "study"]
+
+_DEFAULT_ROOT = Path("ringfold-out") / "studies"
+
+
+def _names():
+    from ..studies.catalog import BUILTIN_STUDIES
+
+    return [*BUILTIN_STUDIES, "all"]
+
+
+def _bar(show: bool, length: int, label: str):
+    return count_bar(show, length, label, item=True)
+
+
+def _fmt(v, spec=".4f") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return format(v, spec)
+
+
+def _summary_lines(run, rows) -> list[str]:
+    """A compact table of the report's rows (no analysis is run again)."""
+    lines = [f"  {'ring':<16} {'model':<5} {'peak M_bar':>10} {'theta_peak':>10} {'U_bar(pi)':>9} "
+             f"{'packing':>8} {'loops':>5}  class"]
+    by_case = {row["case"]: row for row in rows}
+    for case in run.study.cases:
+        row = by_case[case.label]
+        for model in case.models:
+            m = model.value
+            if row.get(f"{m}_peak_moment") is None:
+                lines.append(f"  {case.label:<16} {m:<5} {row.get(f'{m}_status') or 'not run'}")
+                continue
+            packing = row[f"{m}_packing_ratio"]
+            status = row[f"{m}_status"]
+            lines.append(f"  {case.label:<16} {m:<5} {_fmt(row[f'{m}_peak_moment']):>10} "
+                         f"{_fmt(row[f'{m}_theta_at_peak']):>10} {_fmt(row[f'{m}_energy_at_pi']):>9} "
+                         f"{_fmt(100 * packing, '.2f'):>7}% {row[f'{m}_loops']:>5}  {row[f'{m}_state']}"
+                         f"{'' if status == 'completed' else ' (' + status + ')'}")
+    return lines
+
+
+def _export_run(run, out: Path, frames: int) -> list[Path]:
+    """NetCDF and VTK files of every fold of a study run."""
+    from ..analysis import frame_indices
+    from ..export import write_netcdf, write_vtk
+
+    written = []
+    for case in run.study.cases:
+        for model, result in run.results(case.label).items():
+            stem = f"{case.slug}-{model.value}"
+            written.append(write_netcdf(result, out / "data" / f"{stem}.nc"))
+            indices = frame_indices(result, frames) if frames else None
+            written.append(write_vtk(result, out / "vtk" / stem, indices=indices, stem="fold"))
+    return written
+
+
+@click.command()
+@click.argument("name", required=False, type=click.Choice(_names()))
+@click.option("--spec", "spec_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Your own study: a TOML or YAML list of rings (see README).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default ringfold-out/studies/NAME; for 'all' the parent of the studies' folders).")
+@click.option("--workers", type=int, default=None, help="Worker processes (default 2).")
+@click.option("--nodes", "nodes_per_layer", type=int, default=None,
+              help="Full-ring model mesh: nodes per layer (default 160).")
+@click.option("--case", "cases", multiple=True, help="Only this ring (label as in the table, e.g. 'c = -1.8'); repeatable.")
+@click.option("--no-animations", is_flag=True, help="Skip the GIF animations (faster).")
+@click.option("--no-interactive", is_flag=True, help="Skip the interactive 3D views (smaller HTML, no plotly.js).")
+@click.option("--export", "export_data", is_flag=True, help="Also write every fold as NetCDF (data/) and VTK (vtk/).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bars.")
+def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animations, no_interactive, export_data,
+          quiet):
+    """Run a study: fold every ring with its models, then write figures, animations and an HTML report.
+
+    NAME is one of the source study's studies (hexagon, octagon, double-square,
+    double-hexagon, eight) or 'all'; or give --spec FILE instead. Finished folds are
+    cached in OUT/cache: a rerun is instant and an interrupted run resumes.
+
+    Example: ringfold study hexagon
+    """
+    from dataclasses import replace
+
+    from ..report import write_index, write_reports
+    from ..studies import (BUILTIN_STUDIES, DEFAULT_WORKERS, JobSource, StudySpecError, builtin_study, load_study_spec,
+                           run_studies)
+
+    if (name is None) == (spec_file is None):
+        raise click.UsageError("give a study NAME or --spec FILE (one of them); NAME is one of "
+                               f"{', '.join(_names())}")
+    workers = DEFAULT_WORKERS if workers is None else workers
+    if workers < 1:
+        raise click.UsageError(f"--workers {workers} is not allowed: it must be an integer >= 1")
+    if nodes_per_layer is not None and nodes_per_layer < 12:
+        raise click.UsageError(f"--nodes {nodes_per_layer} is not allowed: it must be an integer >= 12")
+    try:
+        if spec_file is not None:
+            studies = [load_study_spec(spec_file)]
+            if nodes_per_layer is not None:
+                studies = [replace(studies[0], nodes_per_layer=nodes_per_layer)]
+        else:
+            names = list(BUILTIN_STUDIES) if name == "all" else [name]
+            kw = {} if nodes_per_layer is None else {"nodes_per_layer": nodes_per_layer}
+            studies = [builtin_study(n, **kw) for n in names]
+        if cases:
+            known = {c.label for s in studies for c in s.cases}
+            unknown = [c for c in cases if c not in known]
+            if unknown:
+                raise click.UsageError(f"--case {unknown[0]!r} is not a ring of this study; allowed: "
+                                       f"{', '.join(sorted(known))}")
+            studies = [s.reduced([c.label for c in s.cases if c.label in cases]) for s in studies
+                       if any(c.label in cases for c in s.cases)]
+    except StudySpecError as exc:
+        raise click.UsageError(str(exc)) from None
+    if name == "all":
+        root = out_dir or _DEFAULT_ROOT
+        outs = [root / s.name for s in studies]
+    else:
+        root = None
+        outs = [out_dir or _DEFAULT_ROOT / studies[0].name]
+    show = not quiet
+    pairs = list(zip(studies, outs))
+    start = time.perf_counter()
+    total = sum(len(s.jobs()) for s in studies)
+    if show:
+        click.echo(f"folding {total} rings x models of {', '.join(s.name for s in studies)} on {workers} "
+                   f"worker(s) ...", err=True)
+    try:
+        with _bar(show, total, "folds  ") as bar:
+            def fold_progress(p):
+                bar.update(1, f"{p.outcome.job.label} [{p.outcome.source.value}]")
+
+            runs = run_studies(pairs, workers=workers, progress=fold_progress)
+    except KeyboardInterrupt:
+        click.echo("\ninterrupted: finished folds are cached; run the same command again to resume", err=True)
+        sys.exit(130)
+    fold_wall = time.perf_counter() - start
+    render_start = time.perf_counter()
+    n_tasks = sum(len(s.cases) for s in studies) * (0 if no_animations else 1) + len(studies)
+    with _bar(show, n_tasks, "reports") as bar:
+        reports = write_reports(list(zip(runs, outs)), workers=workers, animations=not no_animations,
+                                interactive=not no_interactive, progress=lambda k, n, what: bar.update(1, what))
+    exported = {}
+    if export_data:
+        for run, out in zip(runs, outs):
+            exported[run.study.name] = _export_run(run, out, 49)
+    render_wall = time.perf_counter() - render_start
+    index = write_index([(r.study, f) for r, f in zip(runs, reports)], root) if root is not None else None
+    failed = False
+    for run, files in zip(runs, reports):
+        computed, cached, bad = (run.count(s) for s in (JobSource.COMPUTED, JobSource.CACHE, JobSource.FAILED))
+        incomplete = sum(1 for o in run.outcomes if o.result is not None and not o.result.status.ok)
+        failed |= bool(bad or incomplete)
+        fold_seconds = sum(o.seconds for o in run.outcomes)
+        click.echo(f"{run.study.name}: {len(run.outcomes)} folds ({computed} computed, {cached} cached, {bad} failed"
+                   f"{f', {incomplete} incomplete' if incomplete else ''}; {fold_seconds:.1f} s of fold time)")
+        for line in _summary_lines(run, files.table):
+            click.echo(line)
+        click.echo(f"  report  {files.html}")
+        click.echo(f"  tables  {files.csv}, {files.markdown}")
+        if run.study.name in exported:
+            click.echo(f"  data    {files.html.parent / 'data'}, {files.html.parent / 'vtk'}")
+    if index is not None:
+        click.echo(f"index: {index}")
+    click.echo(f"wall time {time.perf_counter() - start:.1f} s (folds {fold_wall:.1f} s, reports "
+               f"{render_wall:.1f} s)")
+    if failed:
+        sys.exit(1)
+
+
+@click.command()
+@click.argument("sources", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-out/export"),
+              help="Output folder.")
+@click.option("--format", "fmt", type=click.Choice(["netcdf", "vtk", "both"]), default="both",
+              help="NetCDF (xarray, the whole path) and/or VTK polylines (ParaView).")
+@click.option("--frames", type=int, default=0,
+              help="VTK: write this many configurations, even along the path (default 0: every path point).")
+def export(sources, out_dir, fmt, frames):
+    """Export stored folds as NetCDF (path, centreline, frames, moment, energy) and VTK polylines.
+
+    SOURCES are result files (a study's OUT/cache/*.pkl) or study output folders (every
+    fold in their cache/). Example: ringfold export ringfold-out/studies/hexagon
+    """
+    from ..analysis import frame_indices
+    from ..export import write_netcdf, write_vtk
+    from ..io import load_result
+
+    if frames < 0 or frames == 1:
+        raise click.UsageError(f"--frames {frames} is not allowed: use 0 (every point) or an integer >= 2")
+    files = []
+    for src in sources:
+        if src.is_dir():
+            found = sorted((src / "cache").glob("*.pkl")) if (src / "cache").is_dir() else sorted(src.glob("*.pkl"))
+            if not found:
+                raise click.UsageError(f"{src} holds no stored folds (no cache/*.pkl)")
+            files += found
+        else:
+            files.append(src)
+    used = set()
+    for path in files:
+        try:
+            result = load_result(path)
+        except Exception as exc:  # noqa: BLE001 - any unreadable file is a usage error here
+            raise click.UsageError(f"{path} is not a stored fold: {exc}") from None
+        slug = "".join(ch if ch.isalnum() or ch in "+-." else "_" for ch in result.ring.description)
+        stem = f"{slug}-{result.model.value}"
+        if stem in used:
+            stem = f"{stem}-{path.stem}"
+        used.add(stem)
+        written = []
+        if fmt in ("netcdf", "both"):
+            written.append(write_netcdf(result, out_dir / f"{stem}.nc"))
+        if fmt in ("vtk", "both"):
+            indices = frame_indices(result, frames) if frames else None
+            written.append(write_vtk(result, out_dir / stem, indices=indices, stem="fold"))
+        click.echo(f"{result.ring.description} ({result.model.value}): {', '.join(str(w) for w in written)}")

@@ -1,0 +1,365 @@
+"""Figures of a stored fold: moment and energy curves, folded shapes, 3D snapshots.
+
+Contract: every function here reads a :class:`~ringfold.fold.FoldResult` that was
+already computed (its path columns and the configurations it stores) and the
+interpretation of :mod:`ringfold.analysis`; nothing here solves an equilibrium again.
+Figures are built with the object-oriented matplotlib API on bare
+:class:`matplotlib.figure.Figure` objects, so no pyplot state, GUI or backend switch is
+involved and everything works headless; a caller who wants a window or a notebook
+display can pass an ``Axes`` of their own (from ``plt.subplots()``) instead.
+
+Conventions: ``theta`` in rad from the flat ring (0) to the fully folded one (``pi``);
+``M_bar = M R0 / GJ`` is the twisting moment at a loading point, ``U_bar = U R0 / GJ``
+the strain energy of the whole ring; lengths are drawn in units of ``R0``. The deployed
+ring lies in the ``E2-E3`` plane (``x = 0``); ``E2`` is drawn horizontal and ``E3``
+vertical.
+
+Every artist that carries data is tagged with a ``gid`` (``"moment"``,
+``"snapping-point"``, ``"zero-line"``, ``"energy"``, ``"force-free-energy"``,
+``"stable-equilibrium"``, ``"unstable-equilibrium"``, ``"deployed"``, ``"folded"``,
+``"centreline"``, ``"loading-points"``, ``"ribbon"``) so that callers and tests can find
+it with :func:`find_artists` without depending on drawing order.
+
+What this module does not do: it does not compute folds, does not change global
+matplotlib state (``rcParams``, the backend, pyplot's figure registry) and never calls
+``plt.show()``. Like everything that imports matplotlib, it lives in the plotting layer,
+which no computing module imports.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+from .. import analysis
+from ..results import FoldResult
+from .style import (DEPLOYED_COLOUR, E1_LABEL, E2_LABEL, E3_LABEL, ENERGY_LABEL, GUIDE_COLOUR, ISOMETRIC_AZIMUTH,
+                    ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, SAVE_DPI, angle_axis, axes_or_new,
+                    closed_centreline, find_artists, new_figure, require_path)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "plot_energy",
+    "plot_fold_report",
+    "plot_moment",
+    "plot_shapes",
+    "plot_snapshots",
+    "save_figures",
+]
+
+
+def _legend_label(ax: Axes, text: str) -> str:
+    """``text`` the first time it is used on ``ax``, hidden from the legend afterwards."""
+    used = {a.get_label() for a in ax.get_children()}
+    return text if text not in used else "_" + text
+
+
+def _angle_axis(ax: Axes, gids: tuple[str, ...]) -> None:
+    """:func:`~ringfold.plotting.style.angle_axis` up to the largest theta drawn by the ``gids`` lines."""
+    right = 0.0
+    for gid in gids:
+        for line in find_artists(ax, gid):
+            x = np.asarray(line.get_xdata(), dtype=float)
+            if x.size:
+                right = max(right, float(np.nanmax(x)))
+    angle_axis(ax, right)
+
+
+def _refresh_legend(ax: Axes, loc: str = "best") -> None:
+    """Legend of the labelled artists, the curves first and the markers and guides after."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        order = sorted(range(len(handles)), key=lambda i: handles[i].get_gid() not in ("moment", "energy"))
+        handles = [handles[i] for i in order]
+        labels = [labels[i] for i in order]
+        ax.legend(handles, labels, loc=loc, fontsize="small", frameon=False)
+
+
+def _closed(points: np.ndarray) -> np.ndarray:
+    return np.vstack([points, points[:1]])
+
+
+# --- curves ----------------------------------------------------------------------------
+
+def _curve(result: FoldResult, ax: Axes | None, quantity: str, label: str | None):
+    """``(figure, axes, owned, line)``: the path's ``<quantity>_bar`` against theta, tagged ``quantity``."""
+    require_path(result)
+    fig, ax, owned = axes_or_new(ax)
+    p = result.path
+    (line,) = ax.plot(p.theta, getattr(p, f"{quantity}_bar"), lw=1.4,
+                      label=label if label is not None else "_nolegend_", gid=quantity)
+    return fig, ax, owned, line
+
+
+def plot_moment(result: FoldResult, ax: Axes | None = None, label: str | None = None):
+    """Moment ``M_bar`` against the bending angle, with the snapping point.
+
+    Calling it again on the same ``ax`` with another result overlays the curves (each
+    in the next colour of the cycle); the zero line is drawn once.
+
+    Parameters
+    ----------
+    result
+        A stored fold.
+    ax
+        Axes to draw into; a new single-column figure when omitted.
+    label
+        Legend entry of the curve (none when omitted).
+
+    Returns
+    -------
+    matplotlib.figure.Figure or matplotlib.axes.Axes
+        The new figure, or ``ax`` when one was passed.
+    """
+    fig, ax, owned, line = _curve(result, ax, "moment", label)
+    if not find_artists(ax, "zero-line"):
+        ax.axhline(0.0, color=GUIDE_COLOUR, lw=0.5, zorder=0.5, gid="zero-line", label="_nolegend_")
+    snap = analysis.snapping_point(result)
+    if math.isfinite(snap.theta):
+        ax.plot([snap.theta], [snap.moment_bar], ls="none", marker="v", ms=6, color=line.get_color(),
+                mec="k", mew=0.6, zorder=3, gid="snapping-point", label=_legend_label(ax, "snapping point"))
+    _angle_axis(ax, ("moment",))
+    ax.set_ylabel(MOMENT_LABEL)
+    _refresh_legend(ax)
+    return fig if owned else ax
+
+
+def plot_energy(result: FoldResult, ax: Axes | None = None, label: str | None = None):
+    """Strain energy ``U_bar`` against the bending angle, with the unloaded equilibria.
+
+    Unloaded equilibria (``M = 0``, from :func:`ringfold.analysis.unloaded_equilibria`)
+    are marked filled when stable and hollow when unstable; a dashed horizontal line
+    marks the energy of the force-free folded ring, ``8 pi^2 alpha R0 / L_ring``
+    (:func:`ringfold.analysis.force_free_folded_energy`), in the curve's colour. Repeated
+    calls on the same ``ax`` overlay. Parameters and return value as for :func:`plot_moment`.
+    """
+    fig, ax, owned, line = _curve(result, ax, "energy", label)
+    colour = line.get_color()
+    ax.axhline(analysis.force_free_folded_energy(result), color=colour, ls="--", lw=0.8, zorder=0.5,
+               gid="force-free-energy",
+               label=_legend_label(ax, r"force-free fold $8\pi^2 \alpha R_0 / L_\mathrm{ring}$"))
+    eqs = analysis.unloaded_equilibria(result)
+    stable = [(e.theta, e.energy_bar) for e in eqs if e.stable]
+    unstable = [(e.theta, e.energy_bar) for e in eqs if not e.stable]
+    if stable:
+        th, U = np.array(stable).T
+        ax.plot(th, U, ls="none", marker="o", ms=5, color=colour, mec="k", mew=0.6, zorder=3,
+                clip_on=False, gid="stable-equilibrium", label=_legend_label(ax, "stable, $M = 0$"))
+    if unstable:
+        th, U = np.array(unstable).T
+        ax.plot(th, U, ls="none", marker="o", ms=5, mfc="none", mec=colour, mew=1.0, zorder=3,
+                clip_on=False, gid="unstable-equilibrium", label=_legend_label(ax, "unstable, $M = 0$"))
+    _angle_axis(ax, ("energy",))
+    ax.set_ylabel(ENERGY_LABEL)
+    _refresh_legend(ax, "upper left")  # the energy rises from zero: that corner is empty
+    return fig if owned else ax
+
+
+# --- shapes ----------------------------------------------------------------------------
+
+def plot_shapes(result: FoldResult, ax: Axes | None = None):
+    """Deployed and folded centrelines projected on the deployed (``E2-E3``) plane.
+
+    The deployed ring (first path point) is grey, the folded one (last path point) in
+    colour, both in units of ``R0`` with equal aspect; the loading corners ``A`` and
+    ``B`` of the folded ring are marked. The title gives the loop count and packing
+    ratio of the folded state (:func:`ringfold.analysis.folded_shape`).
+
+    Parameters
+    ----------
+    result
+        A stored fold.
+    ax
+        Axes to draw into; a new single-column figure when omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or matplotlib.axes.Axes
+        The new figure, or ``ax`` when one was passed.
+    """
+    require_path(result)
+    fig, ax, owned = axes_or_new(ax, (3.5, 3.3))
+    deployed = closed_centreline(result, 0)
+    last = len(result.path) - 1
+    folded = closed_centreline(result, last)
+    theta_end = math.degrees(float(result.path.theta[last]))
+    ax.plot(deployed[:, 1], deployed[:, 2], color=DEPLOYED_COLOUR, lw=1.0, gid="deployed",
+            label=r"deployed, $\theta = 0^\circ$")
+    ax.plot(folded[:, 1], folded[:, 2], color="C0", lw=1.4, gid="folded",
+            label=rf"folded, $\theta = {theta_end:.0f}^\circ$")
+    pts = result.configuration(last).points / result.ring.R0
+    ab = pts[[0, len(pts) // 2]]
+    ax.plot(ab[:, 1], ab[:, 2], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR, zorder=3,
+            gid="loading-points", label="loading points")
+    shape = analysis.folded_shape(result)
+    loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
+    ax.set_title(f"{loops}, packing ratio {shape.packing_ratio:.3f}", fontsize="medium")
+    ax.set_aspect("equal")
+    ax.set_xlabel(E2_LABEL)
+    ax.set_ylabel(E3_LABEL)
+    ax.legend(fontsize="small", frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncols=2)
+    return fig if owned else ax
+
+
+# --- 3D views --------------------------------------------------------------------------
+
+def _half_width(result: FoldResult, indices: Sequence[int]) -> float:
+    """Half side of a cube about the origin holding all the centrelines (units of R0)."""
+    extent = max(float(np.max(np.abs(closed_centreline(result, i)))) for i in indices)
+    return 1.05 * extent if extent > 0 else 1.0
+
+
+def _draw_3d(ax, result: FoldResult, index: int, half_width: float, ribbon: bool) -> None:
+    """Centreline (and optionally the strip) at path point ``index`` on a 3D axes."""
+    R0 = result.ring.R0
+    line = closed_centreline(result, index)
+    ax.plot(line[:, 0], line[:, 1], line[:, 2], color="C0", lw=1.2, gid="centreline")
+    conf = result.configuration(index)
+    if ribbon:
+        half = 0.5 * result.section.height / R0
+        p = _closed(conf.points / R0)
+        e1 = _closed(conf.frames[:, 0])
+        lo, hi = p - half * e1, p + half * e1
+        quads = np.stack([lo[:-1], lo[1:], hi[1:], hi[:-1]], axis=1)
+        strip = Poly3DCollection(quads, facecolor="C0", edgecolor="none", alpha=0.35)
+        strip.set_gid("ribbon")
+        ax.add_collection3d(strip)
+    pts = conf.points / R0
+    ab = pts[[0, len(pts) // 2]]
+    ax.plot(ab[:, 0], ab[:, 1], ab[:, 2], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR,
+            gid="loading-points")
+    for name, q in zip("AB", ab):
+        ax.text(q[0], q[1], q[2] + 0.06 * half_width, name, fontsize="small", color=LOADING_COLOUR,
+                ha="center", va="bottom")
+    lim = (-half_width, half_width)
+    ax.set_xlim(lim)
+    ax.set_ylim(lim)
+    ax.set_zlim(lim)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
+    ax.set_proj_type("ortho")
+    ax.view_init(elev=ISOMETRIC_ELEVATION, azim=ISOMETRIC_AZIMUTH)
+    ticks = [-1.0, 0.0, 1.0] if half_width >= 1.0 else [-0.5, 0.0, 0.5]
+    ax.set_xticks(ticks)
+    ax.set_yticks(ticks)
+    ax.set_zticks(ticks)
+    ax.tick_params(labelsize="x-small", pad=0)
+    ax.set_xlabel(E1_LABEL, fontsize="small", labelpad=-6)
+    ax.set_ylabel(E2_LABEL, fontsize="small", labelpad=-6)
+    ax.set_zlabel(E3_LABEL, fontsize="small", labelpad=-6)
+
+
+def _theta_title(result: FoldResult, index: int) -> str:
+    return rf"$\theta = {math.degrees(float(result.path.theta[index])):.0f}^\circ$"
+
+
+def plot_snapshots(result: FoldResult, thetas: Sequence[float] | None = None, fig: Figure | None = None, *,
+                   ribbon: bool = False) -> Figure:
+    """A row of isometric 3D views of the whole ring at several bending angles.
+
+    Each panel shows the centreline at the stored path point nearest to the requested
+    angle (:meth:`FoldResult.index_at`), with the loading corners ``A`` (first point of
+    the configuration) and ``B`` (middle point) marked; all panels share the same cube
+    of limits (units of ``R0``) and are titled with the angle of the point drawn, in
+    degrees.
+
+    Parameters
+    ----------
+    result
+        A stored fold.
+    thetas
+        Bending angles in rad; default five values evenly from 0 to the last angle of
+        the path.
+    fig
+        Figure to draw into (panels are added to it); a new one when omitted.
+    ribbon
+        Also draw the strip as a ribbon, centreline ``+- h/2 e1`` at true scale.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    require_path(result)
+    if thetas is None:
+        thetas = np.linspace(0.0, float(result.path.theta[-1]), 5)
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=float))
+    if thetas.size == 0:
+        raise ValueError("thetas is empty: give at least one bending angle")
+    indices = [result.index_at(float(t)) for t in thetas]
+    if fig is None:
+        fig = new_figure((2.3 * len(indices), 2.6))
+        # constrained layout under-estimates the extent of 3D axis labels: pad the sides
+        fig.get_layout_engine().set(w_pad=0.12, h_pad=0.06)
+    half_width = _half_width(result, indices)
+    for k, index in enumerate(indices):
+        ax = fig.add_subplot(1, len(indices), k + 1, projection="3d")
+        _draw_3d(ax, result, index, half_width, ribbon)
+        ax.set_title(_theta_title(result, index), fontsize="medium")
+    return fig
+
+
+def plot_fold_report(result: FoldResult) -> Figure:
+    """One 2x2 summary figure: moment, energy, the shapes and a 3D view of the fold.
+
+    Parameters
+    ----------
+    result
+        A stored fold.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    require_path(result)
+    fig = new_figure((7.2, 6.4))
+    ax_m = fig.add_subplot(2, 2, 1)
+    ax_u = fig.add_subplot(2, 2, 2)
+    ax_s = fig.add_subplot(2, 2, 3)
+    ax_3 = fig.add_subplot(2, 2, 4, projection="3d")
+    plot_moment(result, ax=ax_m)
+    plot_energy(result, ax=ax_u)
+    plot_shapes(result, ax=ax_s)
+    last = len(result.path) - 1
+    _draw_3d(ax_3, result, last, _half_width(result, [0, last]), ribbon=False)
+    ax_3.set_title("folded, " + _theta_title(result, last), fontsize="medium")
+    status = "" if result.status.ok else f" ({result.status.value})"
+    fig.suptitle(result.ring.description + status, fontsize="medium")
+    return fig
+
+
+def save_figures(result: FoldResult, folder) -> dict[str, Path]:
+    """Write the standard figures of a fold as PNG files.
+
+    Parameters
+    ----------
+    result
+        A stored fold.
+    folder
+        Directory (created with its parents if missing).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        ``{"moment", "energy", "shapes", "snapshots"}`` mapped to ``<name>.png`` in
+        ``folder``.
+    """
+    require_path(result)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    makers = {"moment": plot_moment, "energy": plot_energy, "shapes": plot_shapes, "snapshots": plot_snapshots}
+    paths = {}
+    for name, make in makers.items():
+        fig = make(result)
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=SAVE_DPI)
+        fig.clear()  # bare figures are not in pyplot's registry: clearing releases them
+        paths[name] = path
+    return paths

@@ -1,0 +1,218 @@
+"""User studies from TOML or YAML files: the study-file format and its parser.
+
+Contract: :func:`study_from_dict` builds a :class:`~ringfold.studies.study.Study` from a
+parsed mapping (lengths in mm, ``E`` in GPa), checking every key and value and naming the
+bad one in a :class:`~ringfold.studies.study.StudySpecError`; :func:`load_study_spec`
+reads the mapping from a ``.toml``, ``.yaml`` or ``.yml`` file. Rings are built by
+:func:`ringfold.specs.build_ring`, like every front end's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..fold import applicable_models
+from ..geometry import SizeConvention
+from ..results import Loading, Model
+from ..section import Material, Section
+from ..specs import RingFamily, build_ring
+from ..units import GPA, MM
+from .catalog import clamp_to_admissible
+from .study import DEFAULT_NODES_PER_LAYER, Study, StudyCase, StudySpecError
+
+__all__ = ["load_study_spec", "study_from_dict"]
+
+_TOP_KEYS = {"name", "title", "models", "nodes_per_layer", "section", "material", "theta_end", "rings",
+             "clamp_curvatures", "notes"}
+_RING_KEYS = {"polygon", "curvatures", "curvature", "layers", "size", "R0", "corner_radius", "circle", "eight",
+              "chain", "models", "label", "layer_offset", "waist_ratio"}
+
+
+def _check_keys(where: str, data: Mapping, allowed: set[str]) -> None:
+    if not isinstance(data, Mapping):
+        raise StudySpecError(f"{where}: expected a table (mapping), got {type(data).__name__}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise StudySpecError(f"{where}: unknown keys {unknown}; allowed: {sorted(allowed)}")
+
+
+def _number(where: str, value, *, positive: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or (positive and value <= 0):
+        raise StudySpecError(f"{where} = {value!r} is not allowed: it must be a {'positive ' if positive else ''}number")
+    return float(value)
+
+
+def _models(where: str, value, default: tuple[Model, ...] | None) -> tuple[Model, ...] | None:
+    if value is None:
+        return default
+    if isinstance(value, str):
+        value = [value]
+    try:
+        return tuple(Model(v) for v in value)
+    except (ValueError, TypeError):
+        raise StudySpecError(f"{where}: models {value!r} are not allowed; allowed: 'rod', 'der'") from None
+
+
+def _ring_entries(k: int, entry: Mapping, base: Path | None, section: Section, clamp: bool):
+    """``(label, ring, listed_curvature, note)`` for one ``[[rings]]`` entry."""
+    where = f"rings[{k}]"
+    _check_keys(where, entry, _RING_KEYS)
+    kinds = [key for key in ("polygon", "circle", "eight", "chain") if entry.get(key) not in (None, False)]
+    if len(kinds) != 1:
+        raise StudySpecError(f"{where}: give exactly one of 'polygon', 'circle', 'eight', 'chain' (got {kinds})")
+    kind = kinds[0]
+    R0 = _number(f"{where}.R0", entry.get("R0", 200.0)) * MM
+    layers = entry.get("layers", 1)
+    if isinstance(layers, bool) or not isinstance(layers, int) or layers < 1:
+        raise StudySpecError(f"{where}.layers = {layers!r} is not allowed: it must be an integer >= 1")
+    offset = _number(f"{where}.layer_offset", entry.get("layer_offset", section.height / MM)) * MM
+    label = entry.get("label")
+    family = RingFamily(kind)
+    try:
+        if family is RingFamily.POLYGON:
+            sides = entry["polygon"]
+            if isinstance(sides, bool) or not isinstance(sides, int) or sides < 3:
+                raise StudySpecError(f"{where}.polygon = {sides!r} is not allowed: it must be an integer >= 3")
+            if "curvature" in entry and "curvatures" in entry:
+                raise StudySpecError(f"{where}: give 'curvature' or 'curvatures', not both")
+            curvatures = entry.get("curvatures", [entry.get("curvature", 0.0)])
+            if isinstance(curvatures, (int, float)):
+                curvatures = [curvatures]
+            size = SizeConvention(entry.get("size", "source"))
+            rc = _number(f"{where}.corner_radius", entry.get("corner_radius", 5.0)) * MM
+            out = []
+            for listed in curvatures:
+                listed = _number(f"{where}.curvatures", listed, positive=False)
+                c, note = clamp_to_admissible(sides, listed, size) if clamp else (listed, "")
+                prefix = (f"{layers}-layer " if layers > 1 else "") + f"{sides}-gon "
+                name = label or prefix + f"c = {listed:g}"
+                if label and len(curvatures) > 1:
+                    name = f"{label} c = {listed:g}"
+                ring = build_ring(family, sides=sides, curvature=c, R0=R0, corner_radius=rc, size=size, layers=layers,
+                                  layer_offset=offset)
+                out.append((name, ring, listed, note))
+            return out
+        if family is RingFamily.CIRCLE:
+            ring = build_ring(family, R0=R0, layers=layers, layer_offset=offset)
+            return [(label or ring.description, ring, None, "")]
+        if family is RingFamily.EIGHT:
+            ring = build_ring(family, R0=R0, waist_ratio=_number(f"{where}.waist_ratio", entry.get("waist_ratio", 0.2)))
+            return [(label or "8-shaped ring", ring, None, "")]
+        chain = entry["chain"]
+        if isinstance(chain, str):
+            chain = Path(chain) if base is None or Path(chain).is_absolute() else base / chain
+        ring = build_ring(family, chain=chain)
+        return [(label or ring.name, ring, None, "")]
+    except StudySpecError:
+        raise
+    except (ValueError, KeyError, TypeError, OSError) as exc:
+        raise StudySpecError(f"{where}: {exc}") from None
+
+
+def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_name: str = "study") -> Study:
+    """Build a :class:`Study` from a parsed TOML/YAML mapping (lengths in mm, E in GPa).
+
+    Format (TOML; YAML has the same keys)::
+
+        name = "my-hexagons"             # output folder name (default: the file's stem)
+        title = "Concave hexagons"       # optional
+        models = ["rod", "der"]          # optional; default: rod and der where the rod
+                                         # model applies (two mirror symmetries), else der
+        nodes_per_layer = 160            # full-ring mesh (optional)
+        clamp_curvatures = false         # true: out-of-range c -> nearest limit, with a note
+        theta_end = 3.141592653589793    # optional, rad
+        [section]                        # mm (optional; default t = 0.5, h = 2)
+        thickness = 0.5
+        height = 2.0
+        [material]                       # GPa (optional; default E = 200, nu = 0.3)
+        E = 200
+        nu = 0.3
+        [[rings]]
+        polygon = 6                      # or: circle = true / eight = true / chain = "ring.json"
+        curvatures = [-1.8, 0.0]         # or curvature = -1.8
+        layers = 1                       # optional; >= 2: coiled (full-ring model only)
+        size = "source"                  # size convention (optional)
+        R0 = 200                         # mm (optional)
+        corner_radius = 5                # mm (optional)
+        models = ["der"]                 # optional, overrides the top-level models
+        label = "my ring"                # optional
+
+    ``chain`` is a path (relative to ``base``) to a JSON ring file in the format of
+    :meth:`ringfold.geometry.ArcChainRing.from_dict`, or that mapping inline.
+    """
+    _check_keys("study", data, _TOP_KEYS)
+    name = data.get("name", default_name)
+    if not isinstance(name, str):
+        raise StudySpecError(f"name = {name!r} is not allowed: it must be a string")
+    sec = data.get("section", {})
+    _check_keys("section", sec, {"thickness", "height"})
+    mat = data.get("material", {})
+    _check_keys("material", mat, {"E", "nu"})
+    try:
+        section = Section(thickness=_number("section.thickness", sec.get("thickness", 0.5)) * MM,
+                          height=_number("section.height", sec.get("height", 2.0)) * MM)
+        material = Material(youngs_modulus=_number("material.E", mat.get("E", 200.0)) * GPA,
+                            poisson_ratio=_number("material.nu", mat.get("nu", 0.3), positive=False))
+        loading = Loading(_number("theta_end", data.get("theta_end", math.pi)))
+    except StudySpecError:
+        raise
+    except ValueError as exc:
+        raise StudySpecError(str(exc)) from None
+    top_models = _models("study", data.get("models"), None)
+    clamp = data.get("clamp_curvatures", False)
+    if not isinstance(clamp, bool):
+        raise StudySpecError(f"clamp_curvatures = {clamp!r} is not allowed: it must be true or false")
+    rings = data.get("rings")
+    if not isinstance(rings, list) or not rings:
+        raise StudySpecError("the study needs a non-empty list of rings ([[rings]] tables in TOML, "
+                             "'rings:' list in YAML)")
+    base = None if base is None else Path(base)
+    notes = data.get("notes", [])
+    if isinstance(notes, str):
+        notes = [notes]
+    if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
+        raise StudySpecError(f"notes = {notes!r} is not allowed: give a string or a list of strings")
+    cases = []
+    for k, entry in enumerate(rings):
+        entry_models = _models(f"rings[{k}]", entry.get("models") if isinstance(entry, Mapping) else None, top_models)
+        for label, ring, listed, note in _ring_entries(k, entry, base, section, clamp):
+            models = entry_models
+            if models is None:
+                models = applicable_models(ring)
+            cases.append(StudyCase(label, ring, models, listed, note))
+    nodes = data.get("nodes_per_layer", DEFAULT_NODES_PER_LAYER)
+    return Study(name, str(data.get("title", name)), tuple(cases), section=section, material=material,
+                 loading=loading, nodes_per_layer=nodes, notes=tuple(str(n) for n in notes))
+
+
+def load_study_spec(path: str | Path) -> Study:
+    """Read a study from a TOML (``.toml``) or YAML (``.yaml``, ``.yml``) file.
+
+    See :func:`study_from_dict` for the format; the study's name defaults to the file's stem.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise StudySpecError(f"cannot read the study file {path}: {exc.strerror}") from None
+    if suffix == ".toml":
+        import tomllib
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise StudySpecError(f"{path}: not valid TOML: {exc}") from None
+    elif suffix in (".yaml", ".yml"):
+        import yaml
+
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise StudySpecError(f"{path}: not valid YAML: {exc}") from None
+    else:
+        raise StudySpecError(f"{path}: unknown study file type {suffix!r}; allowed: .toml, .yaml, .yml")
+    return study_from_dict(data if data is not None else {}, base=path.parent, default_name=path.stem)

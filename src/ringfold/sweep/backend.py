@@ -1,0 +1,87 @@
+"""Running sweep designs on ``dask.distributed``: the only module that imports Dask.
+
+Contract: :func:`evaluate_on_cluster` submits :func:`ringfold.sweep.evaluate.evaluate_design` for
+every design to a Dask cluster and hands each finished record back to a callback *in this
+process*, in completion order (so the journal is written where the sweep runs, and any
+cluster works, whether or not it shares a file system with this machine). The cluster is
+either a :class:`distributed.LocalCluster` started here (single-threaded worker processes
+bound to the loopback interface, stopped again at the end) or an existing one reached by
+its scheduler address (``tcp://host:port``) or a :class:`distributed.Client`.
+
+A task that fails without a record (a worker killed, a missing package on a remote worker)
+becomes an ``error`` record with the reason, which :func:`ringfold.sweep.runner.run_sweep` keeps in
+the store but does not journal, so the next run retries it.
+
+What this module does not do: scheduling policy, retries, progress display (the caller's
+callback sees every finished design) or anything about the physics.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Callable, Iterator, Mapping
+
+from distributed import Client, LocalCluster, as_completed
+
+from .evaluate import evaluate_design
+from .space import Design, SweepSettings
+
+__all__ = ["cluster_client", "evaluate_on_cluster"]
+
+#: Seconds to wait for a scheduler to answer or for local workers to start.
+CONNECT_TIMEOUT = 60
+
+
+@contextlib.contextmanager
+def cluster_client(scheduler: "str | Client | None" = None, workers: int = 2) -> Iterator[Client]:
+    """A client of an existing cluster, or of a local one started (and closed) here.
+
+    Parameters
+    ----------
+    scheduler
+        ``None``: start ``LocalCluster(n_workers=workers, threads_per_worker=1)`` on
+        127.0.0.1 (its HTTP server on a free loopback port). A string: the address of a running scheduler. A
+        :class:`distributed.Client`: used as it is and left open.
+    workers
+        Worker processes of the local cluster (one thread each: the folds are
+        single-threaded numerical code, and one process per core avoids the GIL).
+    """
+    if isinstance(scheduler, Client):
+        yield scheduler
+        return
+    if scheduler is not None:
+        with Client(str(scheduler), timeout=CONNECT_TIMEOUT) as client:
+            yield client
+        return
+    if int(workers) < 1:
+        raise ValueError(f"workers {workers!r} is outside the allowed range (integers >= 1)")
+    # every socket on the loopback interface; the scheduler's HTTP server (which also runs
+    # without the dashboard) on a free port rather than 8787, which may be taken
+    with LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster, timeout=CONNECT_TIMEOUT) as client:
+        yield client
+
+
+def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
+                        finished: Callable[[str, dict], None], *, scheduler: "str | Client | None" = None,
+                        workers: int = 2) -> None:
+    """Evaluate ``todo`` (``{key: design}``) on a cluster; call ``finished(key, record)`` for each.
+
+    The task of design ``key`` is named ``ringfold-design-<key>`` on the scheduler.
+    """
+    with cluster_client(scheduler, workers) as client:
+        futures = {}
+        for key, design in todo.items():
+            fut = client.submit(evaluate_design, design, settings, key=f"ringfold-design-{key}", retries=0)
+            futures[fut] = key
+        for fut in as_completed(list(futures)):
+            key = futures.pop(fut)
+            if fut.status == "finished":
+                record = fut.result()
+            else:
+                exc = fut.exception()
+                record = {"status": "error", "message": f"task failed on the cluster: {type(exc).__name__}: {exc}"}
+            fut.release()
+            finished(key, record)

@@ -1,0 +1,135 @@
+"""Running a sweep: evaluate the designs not yet journaled, then write the store.
+
+Contract: :func:`run_sweep` evaluates every design of a space (or list) whose key is not
+in the journal, on a :class:`Backend` (a plain loop, a local Dask cluster or an existing
+one: :mod:`ringfold.sweep.backend` is the only module that imports Dask), journals each
+finished record where the sweep runs, and consolidates everything into the store. A
+sweep that is killed loses at most the designs that were running; started again, it
+skips every design whose part exists. Two sweeps sharing a parts folder share finished
+designs (same key, same result); they must not run at the same time.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .._version import __version__
+from ..io import json_ready, remove_stale_temporaries
+from .evaluate import design_key, evaluate_design
+from .space import Design, GridSpace, RandomSpace, SweepSettings
+from .store import restore_record, build_dataset, parts_folder, read_parts, save_store, write_part
+
+__all__ = ["Backend", "SweepOutcome", "run_sweep"]
+
+
+class Backend(enum.Enum):
+    """Where a sweep's designs are folded."""
+
+    LOCAL = "local"          # a LocalCluster of single-threaded worker processes started here
+    SCHEDULER = "scheduler"  # an existing Dask cluster, by its scheduler address
+    SERIAL = "serial"        # a plain loop in this process (no Dask)
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    dataset
+        The consolidated store (also written to ``store``).
+    store
+        Its path.
+    computed, reused
+        Designs folded by this run, and designs found finished in the journal.
+    seconds
+        Wall time of the evaluation phase (the backend's start-up included).
+    """
+
+    dataset: Any
+    store: Path
+    computed: int
+    reused: int
+    seconds: float
+
+
+def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Path, *,
+              settings: SweepSettings = SweepSettings(), backend: Backend | str = Backend.LOCAL,
+              scheduler: str | None = None, workers: int = 2,
+              progress: Callable[[int, int], None] | None = None,
+              on_start: Callable[[int, int], None] | None = None) -> SweepOutcome:
+    """Evaluate every design not yet journaled, then write the consolidated store.
+
+    Parameters
+    ----------
+    space
+        A space, or an explicit list of designs.
+    store
+        NetCDF path of the store; the journal is ``<store>.parts/``.
+    settings
+        :class:`SweepSettings` shared by all designs.
+    backend
+        :class:`Backend` (or its value). ``LOCAL``: a :class:`distributed.LocalCluster` of
+        ``workers`` single-threaded processes on this machine; ``SCHEDULER``: the existing
+        cluster at ``scheduler``; ``SERIAL``: a plain loop in this process (no Dask).
+    progress
+        Called as ``progress(done, total)`` after each design of this run.
+    on_start
+        Called once as ``on_start(to_compute, reused)`` before evaluation starts.
+    """
+    try:
+        backend = Backend(backend)
+    except ValueError:
+        raise ValueError(f"backend {backend!r} is not allowed; allowed: {[b.value for b in Backend]}") from None
+    store = Path(store)
+    designs = list(space.designs(settings)) if hasattr(space, "designs") else list(space)
+    keys = [design_key(d, settings) for d in designs]
+    folder = parts_folder(store)
+    folder.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(folder)
+    done = read_parts(folder)
+    todo: dict[str, Design] = {}
+    for d, k in zip(designs, keys):
+        if k not in done and k not in todo:
+            todo[k] = d
+    reused = len({k for k in keys if k in done})
+    if on_start is not None:
+        on_start(len(todo), reused)
+    errors: dict[str, dict] = {}
+    count = [0]
+
+    def finished(key: str, record: dict) -> None:
+        if record.get("status") == "error":
+            errors[key] = record  # not journaled: the next run retries it
+        else:
+            write_part(folder, key, todo[key], record)
+            done[key] = restore_record(json_ready(record))
+        count[0] += 1
+        if progress is not None:
+            progress(count[0], len(todo))
+
+    t0 = time.perf_counter()
+    if todo:
+        if backend is Backend.SERIAL:
+            for key, design in todo.items():
+                finished(key, evaluate_design(design, settings))
+        else:
+            from .backend import evaluate_on_cluster
+
+            evaluate_on_cluster(todo, settings, finished,
+                                scheduler=scheduler if backend is Backend.SCHEDULER else None, workers=workers)
+    seconds = time.perf_counter() - t0
+    records = [done.get(k) or errors.get(k) or {"status": "error", "message": "not evaluated"} for k in keys]
+    attrs = {"ringfold_version": __version__, "settings": json.dumps(settings.to_dict(), sort_keys=True)}
+    if hasattr(space, "to_dict"):
+        attrs["space"] = json.dumps(space.to_dict(), sort_keys=True)
+        attrs["varied"] = ",".join(space.varied)
+    ds = build_dataset(designs, keys, records, attrs)
+    save_store(ds, store)
+    return SweepOutcome(ds, store, len(todo), reused, seconds)

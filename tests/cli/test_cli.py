@@ -1,0 +1,162 @@
+"""The command line: real folds through `ringfold fold`, JSON keys, files, bad input."""
+
+import json
+import math
+
+import pytest
+from click.testing import CliRunner
+
+from ringfold.cli import main
+from ringfold.geometry import SizeConvention
+from ringfold.studies.catalog import SPEC_SINGLE_LAYER_CASES, clamp_to_admissible
+
+REQUIRED_KEYS = {"packing_ratio", "peak_moment", "theta_at_peak", "energy_at_pi", "loops", "state", "bistable",
+                 "straight_sides", "self_intersecting", "admissible_curvature", "status", "wall_seconds"}
+
+
+def run(args):
+    return CliRunner().invoke(main, args, catch_exceptions=False)
+
+
+def test_fold_json_keys_and_files(tmp_path):
+    res = run(["fold", "--polygon", "6", "--curvature", "-1.8", "--json", "--out", str(tmp_path), "--no-figures"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert REQUIRED_KEYS <= data.keys()
+    assert 0.0 < data["packing_ratio"] < 1.0
+    assert data["state"] in {"foldable", "inverts", "unfoldable"}
+    assert data["loops"] == 3 and data["bistable"] is True and data["straight_sides"] is True
+    assert data["peak_moment"] > 0 and 0 < data["theta_at_peak"] < math.pi
+    assert data["admissible_curvature"][0] == pytest.approx(-2 * math.pi / 3, abs=1e-9)
+    assert data["status"] == "completed" and data["wall_seconds"] > 0
+    # the same summary is on disk, and the curves file starts at theta = 0 and ends at pi
+    assert json.loads((tmp_path / "summary.json").read_text())["peak_moment"] == data["peak_moment"]
+    lines = (tmp_path / "curves.csv").read_text().splitlines()
+    assert lines[0].startswith("theta,moment_bar,energy_bar")
+    assert float(lines[1].split(",")[0]) == 0.0
+    assert float(lines[-1].split(",")[0]) == pytest.approx(math.pi, abs=1e-9)
+
+
+def test_fold_summary_and_figures(tmp_path):
+    res = run(["fold", "--polygon", "6", "--curvature", "0", "--out", str(tmp_path), "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "snapping point" in res.output and "packing ratio" in res.output and "foldable" in res.output
+    for name in ("moment.png", "energy.png", "shapes.png", "snapshots.png", "curves.csv", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_dimensional_options_do_not_change_normalized_answers(tmp_path):
+    a = json.loads(run(["fold", "--json", "--no-figures", "--out", str(tmp_path / "a")]).output)
+    b = json.loads(run(["fold", "--json", "--no-figures", "--out", str(tmp_path / "b"), "--R0", "400",
+                        "--corner-radius", "10", "--thickness", "1", "--height", "4", "--E", "70"]).output)
+    assert b["peak_moment"] == pytest.approx(a["peak_moment"], rel=1e-9)
+    c = json.loads(run(["fold", "--json", "--no-figures", "--out", str(tmp_path / "c"), "--height", "3"]).output)
+    from ringfold.section import torsion_factor
+
+    assert c["alpha"] == pytest.approx(1.3 / (2 * torsion_factor(6.0)), rel=1e-12)  # h/t = 3 mm / 0.5 mm
+    assert c["beta"] == pytest.approx(c["alpha"] * 36, rel=1e-12)
+    assert c["peak_moment"] != pytest.approx(a["peak_moment"], rel=1e-3)
+
+
+@pytest.mark.parametrize("sides, listed", [(n, c) for n, cs in SPEC_SINGLE_LAYER_CASES.items() for c in cs])
+def test_every_spec_case_runs_from_the_command_line(tmp_path, sides, listed):
+    c, _ = clamp_to_admissible(sides, listed, SizeConvention.SOURCE)
+    res = run(["fold", "--polygon", str(sides), "--curvature", repr(c), "--json", "--no-figures", "--out", str(tmp_path)])
+    data = json.loads(res.output)
+    # a trustworthy result: completed, exact folded energy, consistent classification
+    assert data["status"] == "completed"
+    assert data["energy_at_pi"] == pytest.approx(data["energy_at_pi_force_free"], rel=1e-4)
+    assert data["state"] in {"foldable", "inverts"}
+    assert (data["state"] == "inverts") == (data["loops"] == 1)
+
+
+def test_circle_and_size_option(tmp_path):
+    data = json.loads(run(["fold", "--circle", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert data["packing_ratio"] == pytest.approx(1 / 9, rel=1e-3)
+    assert data["admissible_curvature"] is None
+    length = json.loads(run(["fold", "--curvature", "2", "--size", "length", "--json", "--no-figures",
+                             "--out", str(tmp_path)]).output)
+    source = json.loads(run(["fold", "--curvature", "2", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert length["admissible_curvature"][1] > source["admissible_curvature"][1]
+    assert length["peak_moment"] != pytest.approx(source["peak_moment"], rel=1e-3)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--curvature", "-2.5"], "curvature -2.5 is outside [-2.0944, 3.0000]"),
+    (["--polygon", "8", "--curvature", "3.7"], "outside [-3.0785, 3.6131]"),
+    (["--polygon", "2"], "integer >= 3"),
+    (["--polygon", "5"], "even number of sides"),
+    (["--thickness", "0"], "--thickness 0 mm"),
+    (["--R0", "-200"], "--R0 -200 mm"),
+    (["--corner-radius", "300"], "(0, R0 = 200 mm]"),
+    (["--nu", "0.7"], "(-1, 0.5)"),
+    (["--size", "diameter"], "'diameter' is not one of"),
+])
+def test_bad_input_names_value_and_range(args, message, tmp_path):
+    res = CliRunner().invoke(main, ["fold", "--json", "--out", str(tmp_path), *args])
+    assert res.exit_code == 2
+    assert message in res.output
+
+
+def test_range_command():
+    res = run(["range", "--polygon", "6"])
+    assert res.exit_code == 0 and "[-2.094395, 3.000000]" in res.output
+
+
+def test_full_ring_model_from_the_command_line(tmp_path):
+    rod = json.loads(run(["fold", "--curvature", "-1", "--json", "--no-figures", "--out", str(tmp_path / "r")]).output)
+    der = json.loads(run(["fold", "--curvature", "-1", "--model", "der", "--nodes", "120", "--json", "--no-figures",
+                          "--out", str(tmp_path / "d")]).output)
+    assert REQUIRED_KEYS <= der.keys() and der["model"] == "der" and rod["model"] == "rod"
+    # same keys, same meaning: the coarse full-ring mesh is within 1 % of the rod model
+    assert der["peak_moment"] == pytest.approx(rod["peak_moment"], rel=0.01)
+    assert der["packing_ratio"] == pytest.approx(rod["packing_ratio"], abs=0.003)
+    assert der["state"] == rod["state"]
+
+
+def test_double_layer_and_general_rings_need_the_full_ring_model(tmp_path):
+    res = CliRunner().invoke(main, ["fold", "--polygon", "4", "--layers", "2", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "use --model der" in res.output
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"name": "two arcs", "R0": 200, "pieces": [{"arc": {"radius": 200, "angle": 360}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "use --model der" in res.output
+    res = CliRunner().invoke(main, ["fold", "--nodes", "100", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--model der" in res.output
+
+
+def test_ring_file_circle_matches_the_circle(tmp_path):
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"name": "circle", "R0": 200, "pieces": [{"arc": {"radius": 200, "angle": 360}}],
+                                     "symmetric": True}))
+    a = json.loads(run(["fold", "--ring-file", str(ring_file), "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    b = json.loads(run(["fold", "--circle", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert a["peak_moment"] == pytest.approx(b["peak_moment"], rel=1e-9)
+
+
+def test_bad_ring_file(tmp_path):
+    ring_file = tmp_path / "ring.json"
+    ring_file.write_text(json.dumps({"pieces": [{"arc": {"radius": 100, "angle": 300}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--model", "der", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "total turning" in res.output
+    ring_file.write_text(json.dumps({"pieces": [{"spiral": {}}]}))
+    res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--model", "der", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "unknown kind 'spiral'" in res.output
+
+
+@pytest.mark.slow
+def test_double_layer_square_runs_from_the_command_line(tmp_path):
+    # the issue's command: ringfold fold --polygon 4 --layers 2 --curvature -1 --model der
+    res = run(["fold", "--polygon", "4", "--layers", "2", "--curvature", "-1", "--model", "der", "--json",
+               "--out", str(tmp_path)])
+    data = json.loads(res.output)
+    assert data["status"] == "completed"
+    assert data["energy_at_pi"] == pytest.approx(data["energy_at_pi_force_free"], rel=1e-2)
+    assert data["state"] in {"foldable", "inverts", "unfoldable"} and 0 < data["packing_ratio"] < 1
+    for name in ("moment.png", "energy.png", "shapes.png", "snapshots.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_eight_from_the_command_line(tmp_path):
+    data = json.loads(run(["fold", "--eight", "--json", "--no-figures", "--out", str(tmp_path)]).output)
+    assert data["loops"] == 1 and data["straight_sides"] is True and data["state"] == "inverts"
