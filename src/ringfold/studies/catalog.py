@@ -14,6 +14,7 @@ from ..geometry import SizeConvention, admissible_curvature_range
 from ..results import Model
 from ..section import Section
 from ..specs import RingFamily, build_ring
+from ..units import MM
 from .study import DEFAULT_NODES_PER_LAYER, Study, StudyCase, StudySpecError
 
 __all__ = ["BUILTIN_STUDIES", "DOUBLE_LAYER_CASES", "REPORTED_FE", "SPEC_SINGLE_LAYER_CASES", "builtin_study",
@@ -95,7 +96,7 @@ def builtin_study(name: str, *, nodes_per_layer: int = DEFAULT_NODES_PER_LAYER) 
     elif name in ("double-square", "double-hexagon"):
         sides = 4 if name == "double-square" else 6
         cases = _polygon_cases(sides, DOUBLE_LAYER_CASES[sides], 2, (Model.DER,), section, size)
-        notes = (f"double-layer rings: one rod running twice round the {sides}-gon, layers {1e3 * section.height:g} mm "
+        notes = (f"double-layer rings: one rod running twice round the {sides}-gon, layers {section.height / MM:g} mm "
                  "apart out of plane at the loading corner; loaded at corner A of both layers, turning in opposite "
                  "senses (SPEC 2); the symmetric rod model does not apply",)
     elif name == "eight":
