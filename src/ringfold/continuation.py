@@ -49,7 +49,9 @@ __all__ = [
     "SpecialPointKind",
     "Status",
     "continue_branch",
+    "correct",
     "newton",
+    "tangent_and_det_sign",
 ]
 
 
@@ -313,6 +315,39 @@ def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance
            step_tolerance: float = 1e-11, max_iterations: int = 20) -> _NewtonOutcome:
     """Newton's method on ``R(x, lam) = 0`` at fixed ``lam``."""
     return _correct(problem, x, lam, None, tolerance, max_iterations, step_tolerance=step_tolerance)
+
+
+def correct(problem: ContinuationProblem, x: np.ndarray, lam: float,
+            tangent: tuple[np.ndarray, float] | None = None,
+            settings: ContinuationSettings = ContinuationSettings(), *, tolerance: float | None = None,
+            step_tolerance: float | None = None, max_iterations: int | None = None,
+            counter: list[int] | None = None) -> _NewtonOutcome:
+    """The engine's Newton corrector, for callers that step along a curve themselves.
+
+    With ``tangent = None``: Newton on ``R(x, lam) = 0`` at fixed ``lam``. With
+    ``tangent = (t_x, t_lam)``: Newton on ``R = 0`` together with the pseudo-arclength
+    equation ``t . ((x, lam) - (x0, lam0)) = 0``, i.e. on the hyperplane through the given
+    point ``(x0, lam0)`` orthogonal to ``t`` (the corrector :func:`continue_branch` applies
+    after each predictor). Tolerances default to ``settings``'; ``counter`` (a one-element
+    list) is incremented once per evaluation of the problem.
+    """
+    x = np.asarray(x, dtype=float)
+    border = None if tangent is None else (np.asarray(tangent[0], dtype=float), float(tangent[1]), x, float(lam))
+    return _correct(problem, x, float(lam), border,
+                    settings.tolerance if tolerance is None else tolerance,
+                    settings.max_iterations if max_iterations is None else max_iterations, counter,
+                    settings.step_tolerance if step_tolerance is None else step_tolerance)
+
+
+def tangent_and_det_sign(evaluation: Evaluation, previous: tuple[np.ndarray, float] | None = None):
+    """Unit tangent ``(t_x, t_lam)`` of the curve and the sign of ``det(R_x)`` at an evaluated point.
+
+    The tangent is oriented like ``previous`` (``t . previous > 0``), else with
+    ``t_lam > 0``; it solves the bordered system ``[R_x R_lam; previous^T] t = (0, 1)``,
+    which stays regular at simple folds (the same computation :func:`continue_branch`
+    records at every accepted point).
+    """
+    return _tangent_and_det_sign(evaluation, previous)
 
 
 #: Newton updates below this (relative to the unknowns' size) that no longer contract
