@@ -47,6 +47,11 @@ STRAIGHT_SIDE_TOLERANCE = 0.1
 #: Hermite subdivisions of each node interval for the folded outline (areas, turning).
 OUTLINE_SUBDIVISIONS = 4
 
+#: Largest planarity (RMS distance from the best plane over RMS radius) of a state that
+#: counts as flat, so that its loops and packing ratio are defined. The double-layer
+#: rings, whose layers sit ``h`` apart out of plane, fold to 0.006 at ``h/R0 = 0.01``.
+PLANAR_TOLERANCE = 0.05
+
 
 class FoldState(enum.Enum):
     """Classification of a ring by its fold (SPEC 4)."""
@@ -99,6 +104,14 @@ class FoldSummary:
     ``status`` is ``"completed"`` or ``"failed"``; ``stop_reason`` the
     :class:`~ringfold.results.FoldStatus` value (why a failed path stopped) and
     ``message`` the solver's details.
+
+    A quantity the path does not support is ``None`` and ``null_reasons`` says why, by
+    field name (``extra`` fields included): ``peak_moment`` when the moment has no
+    interior maximum (it rises to the end: there is no snap), ``energy_at_pi`` and the
+    folded state's quantities (``loops``, ``packing_ratio``, ``straight_sides``,
+    ``self_intersecting``, ``bistable``) when the path did not reach ``theta = pi``,
+    ``energy_barrier`` when no unstable unloaded equilibrium lies on the path,
+    ``max_residual`` when the model reports no Newton residual. Nothing is a placeholder.
     """
 
     description: str
@@ -107,28 +120,29 @@ class FoldSummary:
     stop_reason: str
     message: str
     wall_seconds: float
-    peak_moment: float
-    theta_at_peak: float
-    energy_at_pi: float
+    peak_moment: float | None
+    theta_at_peak: float | None
+    energy_at_pi: float | None
     energy_at_pi_force_free: float
-    moment_at_end: float
-    theta_end: float
+    moment_at_end: float | None
+    theta_end: float | None
     zero_crossings: tuple[float, ...]
     stable_states: tuple[float, ...]
-    energy_barrier: float
-    bistable: bool
+    energy_barrier: float | None
+    bistable: bool | None
     state: FoldState
-    loops: int
-    packing_ratio: float
-    straight_sides: bool
-    self_intersecting: bool
+    loops: int | None
+    packing_ratio: float | None
+    straight_sides: bool | None
+    self_intersecting: bool | None
     admissible_curvature: tuple[float, float] | None
     path_points: int
-    max_residual: float
-    max_frame_error: float
+    max_residual: float | None
+    max_frame_error: float | None
     alpha: float
     beta: float
     extra: dict = field(default_factory=dict)
+    null_reasons: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (enums as their values, tuples as lists)."""
@@ -323,27 +337,74 @@ def _model_description(result: FoldResult) -> str:
 
 
 def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVISIONS) -> FoldSummary:
-    """All SPEC 4 answers for one fold (``outline_subdivisions``: see :func:`folded_shape`)."""
+    """All SPEC 4 answers for one fold (``outline_subdivisions``: see :func:`folded_shape`).
+
+    Every quantity is computed from a path that supports it, or ``None`` with the reason
+    in :attr:`FoldSummary.null_reasons`.
+    """
     p = result.path
+    ring = result.ring
+    nulls: dict[str, str] = {}
+
+    def unsupported(names, reason):
+        for name in names:
+            nulls[name] = reason
+        return None
+
+    completed = result.status.ok
+    reached_pi = completed and len(p) > 0 and abs(p.theta[-1] - math.pi) < 1e-9
+    if len(p) == 0:
+        where = f"the path is empty ({result.message})"
+    elif not completed:
+        where = (f"the path did not reach the folded state: it stopped at theta = {p.theta[-1]:.4f} rad "
+                 f"({result.status.explanation})")
+    else:
+        where = f"the path ends at theta = {p.theta[-1]:.4f} rad, before the folded state at theta = pi"
     peak = snapping_point(result)
+    if peak.interior:
+        peak_moment, theta_at_peak = peak.moment_bar, peak.theta
+    else:
+        peak_moment = theta_at_peak = unsupported(
+            ("peak_moment", "theta_at_peak"),
+            "the moment has no interior maximum on the path (no snapping point before the path ends)"
+            if len(p) else where)
     eqs = unloaded_equilibria(result)
     stable = [e for e in eqs if e.stable]
     unstable = [e for e in eqs if not e.stable]
-    bistable = len(stable) >= 2
-    completed = result.status.ok
-    shape_end = folded_shape(result, outline_subdivisions=outline_subdivisions) if len(p) else None
-    if not completed:
+    shape_end = folded_shape(result, outline_subdivisions=outline_subdivisions) if reached_pi else None
+    folded_names = ("loops", "packing_ratio", "straight_sides", "self_intersecting", "energy_at_pi",
+                    "side_curvature_ratio", "planarity", "turning_number")
+    if shape_end is None:
+        unsupported(folded_names, where)
+    flat = shape_end is not None and shape_end.planarity <= PLANAR_TOLERANCE
+    if shape_end is not None and not flat:
+        unsupported(("loops", "packing_ratio", "straight_sides", "turning_number"),
+                    f"the ring at theta = pi is not flat (planarity {shape_end.planarity:.3g}: its RMS distance from "
+                    f"its best plane over its RMS radius, above {PLANAR_TOLERANCE:g}): it has no plane to count loops "
+                    "and measure a packing ratio in")
+    bistable = len(stable) >= 2 if reached_pi else unsupported(("bistable",), where)
+    if not reached_pi:
         state = FoldState.UNKNOWN
     elif not bistable:
         state = FoldState.UNFOLDABLE
+    elif not flat:
+        state = FoldState.UNKNOWN
     elif shape_end.loops == 1:
         state = FoldState.INVERTS
     else:
         state = FoldState.FOLDABLE
-    barrier = max((e.energy_bar for e in unstable), default=math.nan)
-    ring = result.ring
+    barrier = (max(e.energy_bar for e in unstable) if unstable
+               else unsupported(("energy_barrier",), "no unstable unloaded equilibrium lies on the path"))
     admissible = admissible_curvature_range(ring.sides, ring.size) if isinstance(ring, PolygonRing) else None
-    reached_pi = completed and abs(p.theta[-1] - math.pi) < 1e-9
+    residuals = p.residual_norm[np.isfinite(p.residual_norm)] if len(p) else np.zeros(0)
+    max_residual = (float(np.max(residuals)) if residuals.size
+                    else unsupported(("max_residual",), "the model reports no Newton residual" if len(p) else where))
+    eig = p.lowest_eigenvalue
+    min_eig = (float(np.nanmin(eig)) if eig is not None and np.isfinite(eig).any()
+               else unsupported(("min_lowest_eigenvalue",), "the model computed no Hessian eigenvalues on this path"))
+
+    if len(p) == 0:
+        unsupported(("moment_at_end", "theta_end", "max_frame_error"), where)
     return FoldSummary(
         description=ring.description,
         model=result.model.value,
@@ -351,34 +412,33 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
         stop_reason=result.status.value,
         message=result.message,
         wall_seconds=result.wall_seconds,
-        peak_moment=peak.moment_bar,
-        theta_at_peak=peak.theta,
-        energy_at_pi=float(p.energy_bar[-1]) if reached_pi else math.nan,
+        peak_moment=peak_moment,
+        theta_at_peak=theta_at_peak,
+        energy_at_pi=float(p.energy_bar[-1]) if reached_pi else None,
         energy_at_pi_force_free=force_free_folded_energy(result),
-        moment_at_end=float(p.moment_bar[-1]) if len(p) else math.nan,
-        theta_end=float(p.theta[-1]) if len(p) else math.nan,
+        moment_at_end=float(p.moment_bar[-1]) if len(p) else None,
+        theta_end=float(p.theta[-1]) if len(p) else None,
         zero_crossings=tuple(th for th, _ in zero_crossings(result)),
         stable_states=tuple(e.theta for e in stable),
         energy_barrier=barrier,
         bistable=bistable,
         state=state,
-        loops=shape_end.loops if shape_end else 0,
-        packing_ratio=shape_end.packing_ratio if shape_end else math.nan,
-        straight_sides=shape_end.straight_sides if shape_end else False,
-        self_intersecting=shape_end.self_intersecting if shape_end else False,
+        loops=shape_end.loops if flat else None,
+        packing_ratio=shape_end.packing_ratio if flat else None,
+        straight_sides=shape_end.straight_sides if flat else None,
+        self_intersecting=shape_end.self_intersecting if shape_end else None,
         admissible_curvature=admissible,
         path_points=len(p),
-        max_residual=float(np.max(p.residual_norm)) if len(p) else math.nan,
-        max_frame_error=float(np.max(p.frame_error)) if len(p) else math.nan,
+        max_residual=max_residual,
+        max_frame_error=float(np.max(p.frame_error)) if len(p) else None,
         alpha=result.stiffness.alpha,
         beta=result.stiffness.beta,
         extra={
             "model_description": _model_description(result),
-            "min_lowest_eigenvalue": (float(np.nanmin(p.lowest_eigenvalue))
-                                      if p.lowest_eigenvalue is not None and np.isfinite(p.lowest_eigenvalue).any()
-                                      else math.nan),
-            "side_curvature_ratio": shape_end.side_curvature_ratio if shape_end else math.nan,
-            "planarity": shape_end.planarity if shape_end else math.nan,
-            "turning_number": shape_end.turning_number if shape_end else math.nan,
+            "min_lowest_eigenvalue": min_eig,
+            "side_curvature_ratio": shape_end.side_curvature_ratio if shape_end else None,
+            "planarity": shape_end.planarity if shape_end else None,
+            "turning_number": shape_end.turning_number if flat else None,
         },
+        null_reasons=nulls,
     )

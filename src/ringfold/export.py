@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ._version import __version__
+from .files import atomic_path, write_text_atomic
 from .results import FoldResult
 
 __all__ = ["NETCDF_ENGINE", "to_dataset", "write_netcdf", "write_vtk", "write_vtk_configuration"]
@@ -119,9 +120,9 @@ def to_dataset(result: FoldResult):
 def write_netcdf(result: FoldResult, path: str | Path) -> Path:
     """Write :func:`to_dataset` to a NetCDF4 file (engine :data:`NETCDF_ENGINE`)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     ds = to_dataset(result)
-    ds.to_netcdf(path, engine=NETCDF_ENGINE, invalid_netcdf=False)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine=NETCDF_ENGINE, invalid_netcdf=False)
     ds.close()
     return path
 
@@ -168,9 +169,7 @@ def write_vtk_configuration(result: FoldResult, index: int, path: str | Path) ->
         lines += [f"{name} 3 {n} double", _floats(frames[:, k, :])]
     lines += [f"curvature_bar 3 {n} double", _floats(result.curvature_bar[index]),
               f"s 1 {n} double", "\n".join(f"{v:.9g}" for v in np.asarray(result.node_s, dtype=float))]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def write_vtk(result: FoldResult, folder: str | Path, *, indices: Sequence[int] | None = None,
@@ -210,5 +209,5 @@ def write_vtk(result: FoldResult, folder: str | Path, *, indices: Sequence[int] 
         write_vtk_configuration(result, index, folder / name)
         entries.append({"name": name, "time": float(times[k])})
     series = folder / f"{stem}.vtk.series"
-    series.write_text(json.dumps({"file-series-version": "1.0", "files": entries}, indent=1) + "\n")
+    write_text_atomic(series, json.dumps({"file-series-version": "1.0", "files": entries}, indent=1) + "\n")
     return series

@@ -18,6 +18,9 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import math
+
+from .analysis import force_free_folded_energy
 from .continuation import ContinuationSettings
 from .der.options import DEROptions
 from .fe.options import FEOptions, ModelPart
@@ -25,9 +28,11 @@ from .geometry import Ring
 from .results import Configuration, FoldPath, FoldResult, FoldStatus, Loading, Model
 from .rod.options import RodOptions
 from .section import Material, Section
+from .specs import check_validity
 
-__all__ = ["MODELS", "Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model", "ModelEntry",
-           "ModelNotApplicable", "ModelOptions", "applicable_models", "check_applicable", "fold"]
+__all__ = ["DEFAULT_MAX_SECONDS", "MODELS", "Configuration", "FoldCost", "FoldPath", "FoldResult", "FoldStatus", "Loading",
+           "Model", "ModelEntry", "ModelNotApplicable", "ModelOptions", "ProblemTooLarge", "applicable_models",
+           "check_applicable", "check_cost", "estimate_cost", "fold"]
 
 #: The options of any model.
 ModelOptions = RodOptions | DEROptions | FEOptions
@@ -50,6 +55,10 @@ class ModelEntry:
         (``continuation`` omitted for models that do not follow the path themselves).
     follows_path : bool
         Whether the model takes :class:`~ringfold.continuation.ContinuationSettings`.
+    force_free_tolerance : float
+        Relative error of ``U_bar(pi)`` against the closed form of a force-free folded
+        state (SPEC 6) beyond which a completed fold is a failure
+        (:attr:`FoldStatus.CHECK_FAILED`), not a result.
     """
 
     model: Model
@@ -57,21 +66,58 @@ class ModelEntry:
     options_type: type
     solver: str
     follows_path: bool
+    force_free_tolerance: float
 
     def solve_function(self) -> Callable[..., FoldResult]:
         module, function = self.solver.split(":")
         return getattr(importlib.import_module(module), function)
 
 
-#: Every model of the package.
+#: Every model of the package. The force-free tolerances are far above each model's
+#: measured discretization error of ``U_bar(pi)`` (rod: <= 3e-5 on the source study's
+#: cases; full ring: 3 % at 60 nodes on the straight hexagon, <= 3e-3 at 240; finite
+#: elements: 0.3 %), so they flag broken results, never a coarse mesh.
 MODELS: dict[Model, ModelEntry] = {
     Model.ROD: ModelEntry(Model.ROD, "symmetric quarter-ring Kirchhoff rod", RodOptions, "ringfold.rod.solve:solve",
-                          follows_path=True),
+                          follows_path=True, force_free_tolerance=1e-3),
     Model.DER: ModelEntry(Model.DER, "full-ring discrete elastic rod", DEROptions, "ringfold.der.solve:solve",
-                          follows_path=True),
+                          follows_path=True, force_free_tolerance=0.1),
     Model.FE: ModelEntry(Model.FE, "CalculiX beam finite elements", FEOptions, "ringfold.fe.solve:solve",
-                         follows_path=False),
+                         follows_path=False, force_free_tolerance=0.05),
 }
+
+#: A fold whose estimated cost exceeds this (s) is refused by :func:`fold` (its
+#: ``max_seconds`` argument changes it).
+DEFAULT_MAX_SECONDS = 900.0
+
+#: ... and one whose estimated memory exceeds this (bytes).
+MAX_BYTES = 4 * 2**30
+
+
+@dataclass(frozen=True)
+class FoldCost:
+    """An estimate of a fold's cost from its problem size (measured on a 2-core machine).
+
+    Attributes
+    ----------
+    unknowns : int
+        Size of the nonlinear system.
+    seconds : float
+        Estimated time of the fold.
+    bytes : float
+        Estimated peak memory of the solver's matrices.
+    basis : str
+        How the estimate was made, in words.
+    """
+
+    unknowns: int
+    seconds: float
+    bytes: float
+    basis: str
+
+
+class ProblemTooLarge(ValueError):
+    """A fold whose estimated time or memory is beyond the limit (the message gives both)."""
 
 _SYMMETRY_REASON = ("the symmetric {what} needs two mirror axes through opposite loading corners (an even number of "
                     "sides and one layer, a circle, or an arc chain declared symmetric)")
@@ -113,6 +159,82 @@ def check_applicable(ring: Ring, model: Model | str, options: ModelOptions | Non
             raise ModelNotApplicable(model, ring, _SYMMETRY_REASON.format(what=f"{part.value}-ring FE model"))
 
 
+def estimate_cost(ring: Ring, model: Model | str, options: ModelOptions | None = None) -> FoldCost:
+    """The estimated cost of folding ``ring`` with ``model`` (see :class:`FoldCost`).
+
+    Rod: the quarter's ``13 m`` unknowns (``m`` segments) make dense Jacobians, whose
+    factorizations dominate: about 3 s at ``13 m = 637`` (a 96-gon), growing as the cube,
+    and 0.05 s for the small rings. Full ring: ``7 N`` unknowns with banded sparse
+    Hessians, about 4 s for 240 nodes with stability, growing as ``N^1.6`` (measured
+    240 -> 960 nodes). Finite elements: about 2 minutes per 170 beam elements of the half
+    ring, growing linearly (ccx runs with its own timeout).
+    """
+    model = Model(model)
+    if model is Model.ROD:
+        m = len(ring.quarter_segments()) if ring.has_double_mirror_symmetry else len(ring.segments)
+        n = 13 * m
+        seconds = 0.05 + 3.0 * (n / 637.0) ** 3
+        return FoldCost(n, seconds, 8.0 * 8 * n * n, f"dense Jacobians of {n} unknowns ({m} segments)")
+    if model is Model.DER:
+        opts = options if isinstance(options, DEROptions) else DEROptions()
+        nodes = max(opts.node_count(ring), len(ring.segments))
+        n = 7 * nodes
+        seconds = 4.0 * (nodes / 240.0) ** 1.6 * (1.0 if opts.stability else 0.5)
+        return FoldCost(n, seconds, 2000.0 * 8 * n, f"sparse Hessians of {n} unknowns ({nodes} nodes)")
+    opts = options if isinstance(options, FEOptions) else FEOptions()
+    elements = max(1.0, ring.length / opts.element_size) * opts.part.fraction
+    return FoldCost(int(6 * 3 * elements), 120.0 * elements / 170.0, 1e6 * elements,
+                    f"about {elements:.0f} beam elements")
+
+
+def check_cost(ring: Ring, model: Model | str, options: ModelOptions | None = None,
+               max_seconds: float | None = DEFAULT_MAX_SECONDS) -> None:
+    """Raise :class:`ProblemTooLarge` for folds beyond the time or memory limit.
+
+    (The full-ring mesh puts a node at every joint of the ring, so a ring with more
+    pieces than the nodes asked for gets more nodes: the estimate counts those.)"""
+    model = Model(model)
+    cost = estimate_cost(ring, model, options)
+    if max_seconds is not None and cost.seconds > max_seconds:
+        raise ProblemTooLarge(f"folding {ring.description} with the {MODELS[model].name} model would take about "
+                              f"{_duration(cost.seconds)} ({cost.basis}), beyond the limit of {_duration(max_seconds)}; "
+                              "use a smaller problem (fewer sides, pieces or nodes)")
+    if cost.bytes > MAX_BYTES:
+        raise ProblemTooLarge(f"folding {ring.description} with the {MODELS[model].name} model needs about "
+                              f"{cost.bytes / 2**30:.1f} GiB ({cost.basis}), beyond the limit of "
+                              f"{MAX_BYTES / 2**30:.0f} GiB")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.0f} h"
+
+
+def _guarded(result: FoldResult, tolerance: float) -> FoldResult:
+    """``result``, or the same path as :attr:`FoldStatus.CHECK_FAILED` when it ends in a
+    force-free folded state (``M_bar(pi) = 0``) whose energy misses its closed form."""
+    p = result.path
+    if not result.status.ok or len(p) < 2 or abs(p.theta[-1] - math.pi) > 1e-9:
+        return result
+    scale = float(max(abs(p.moment_bar).max(), 1e-300))
+    if abs(p.moment_bar[-1]) > 1e-3 * scale:
+        return result  # held by a moment at pi: not the force-free state, nothing to check
+    exact = force_free_folded_energy(result)
+    error = abs(p.energy_bar[-1] / exact - 1.0)
+    if error <= tolerance:
+        return result
+    from dataclasses import replace
+
+    return replace(result, status=FoldStatus.CHECK_FAILED,
+                   message=f"the fold ends force-free at theta = pi with U_bar = {p.energy_bar[-1]:.6g}, but the "
+                           f"force-free folded state has U_bar = 8 pi^2 alpha R0 / L_ring = {exact:.6g} (off by "
+                           f"{100 * error:.3g} %, more than the model's {100 * tolerance:g} %): the result is not "
+                           "trustworthy (discretization too coarse for the geometry?)")
+
+
 def applicable_models(ring: Ring) -> tuple[Model, ...]:
     """The package's own models (rod, full ring) that can fold ``ring``, rod first."""
     out = []
@@ -143,7 +265,7 @@ def _resolve_model(model: Model | str | None, options: ModelOptions | None) -> M
 def fold(ring: Ring, section: Section = Section(), material: Material = Material(), *,
          loading: Loading = Loading(), model: Model | str | None = None, options: ModelOptions | None = None,
          continuation: ContinuationSettings | None = None,
-         progress: Callable[[float], None] | None = None) -> FoldResult:
+         progress: Callable[[float], None] | None = None, max_seconds: float | None = DEFAULT_MAX_SECONDS) -> FoldResult:
     """Fold ``ring`` from ``theta = 0`` to ``loading.theta_end`` (SPEC 2-4).
 
     Parameters
@@ -166,17 +288,26 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
         models that follow the path themselves (rod, full ring).
     progress
         Called with the fraction of ``theta_end`` reached so far.
+    max_seconds
+        Refuse folds whose estimated time (:func:`estimate_cost`) exceeds this; None for
+        no limit on time (the memory limit stays).
 
     Returns
     -------
     FoldResult
         Its ``status`` says whether the path reached ``theta_end`` and, if not, why; the
-        converged part of the path is kept.
+        converged part of the path is kept. A path that reaches a force-free folded state
+        whose energy misses the closed form by more than the model's tolerance is
+        :attr:`FoldStatus.CHECK_FAILED`.
 
     Raises
     ------
     ModelNotApplicable
         When the model cannot represent the ring (e.g. the rod model and an odd polygon).
+    ringfold.specs.OutsideValidity
+        When the section is not slender against the ring, or bent tighter than its thickness.
+    ProblemTooLarge
+        When the estimated time or memory is beyond the limit.
     TypeError
         When ``options`` are not the model's, or ``continuation`` is given to a model that
         does not take it.
@@ -192,7 +323,11 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
         raise TypeError(f"the {entry.name} model ({model.value}) does not take ContinuationSettings: its path is "
                         "followed by the external solver (set its steps with the model's options)")
     check_applicable(ring, model, options)
+    check_validity(ring, section)
+    check_cost(ring, model, options, max_seconds)
     solve = entry.solve_function()
     if entry.follows_path:
-        return solve(ring, section, material, loading, options, continuation, progress)
-    return solve(ring, section, material, loading, options, progress=progress)
+        result = solve(ring, section, material, loading, options, continuation, progress)
+    else:
+        result = solve(ring, section, material, loading, options, progress=progress)
+    return _guarded(result, entry.force_free_tolerance)

@@ -26,7 +26,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .units import MM
+from .limits import (MAX_CHAIN_PIECES, MAX_TOTAL_TURNS, as_number, check_in_range, check_length, refuse_enum_value,
+                     short_repr)
 
 __all__ = [
     "ArcChainRing",
@@ -56,6 +57,8 @@ class SizeConvention(enum.Enum):
     In every convention a corner arc of radius ``rc`` is inserted at each vertex and turns
     the tangent by whatever the vertex needs; sides are never trimmed.
     """
+
+    _missing_ = classmethod(refuse_enum_value)
 
     LENGTH = "length"
     CIRCUMRADIUS = "circumradius"
@@ -110,10 +113,11 @@ class LoadingPoint:
     sense: int
 
     def __post_init__(self) -> None:
-        if self.sense not in (-1, 1):
-            raise ValueError(f"loading sense must be +1 or -1, got {self.sense!r}")
-        if not math.isfinite(self.s) or self.s < 0:
-            raise ValueError(f"loading point arc length must be >= 0, got {self.s!r}")
+        if isinstance(self.sense, bool) or self.sense not in (-1, 1):
+            raise ValueError(f"loading sense must be +1 or -1, got {short_repr(self.sense)}")
+        object.__setattr__(self, "sense", int(self.sense))
+        s = check_in_range("loading point arc length s", self.s, 0.0, math.inf, "m")
+        object.__setattr__(self, "s", s)
 
 
 def _split_segments(segments: tuple[Segment, ...], s_start: float, s_end: float) -> tuple[Segment, ...]:
@@ -447,15 +451,13 @@ class PolygonRing(Ring):
         n = _check_sides(self.sides)
         object.__setattr__(self, "sides", n)
         object.__setattr__(self, "size", SizeConvention(self.size))
-        R0 = float(self.R0)
-        if not math.isfinite(R0) or R0 <= 0:
-            raise ValueError(f"R0 must be a positive length, got {self.R0!r}")
+        R0 = check_length("R0", self.R0)
         object.__setattr__(self, "R0", R0)
-        rc = float(self.corner_radius)
-        if not math.isfinite(rc) or not (0.0 < rc <= R0):
+        rc = check_length("corner_radius", self.corner_radius)
+        if rc > R0:
             raise ValueError(f"corner_radius {self.corner_radius!r} m is outside the allowed range (0, R0 = {R0}]")
         object.__setattr__(self, "corner_radius", rc)
-        c = float(self.curvature)
+        c = as_number("curvature", self.curvature)
         low, high = admissible_curvature_range(n, self.size)
         slack = _RANGE_SLACK * max(1.0, abs(c))
         if not math.isfinite(c) or c < low - slack or c > high + slack:
@@ -519,13 +521,10 @@ class CircleRing(Ring):
     layer_offset: float = 2e-3
 
     def __post_init__(self) -> None:
-        R0 = float(self.R0)
-        if not math.isfinite(R0) or R0 <= 0:
-            raise ValueError(f"R0 must be a positive length, got {self.R0!r}")
+        R0 = check_length("R0", self.R0)
         object.__setattr__(self, "R0", R0)
-        if isinstance(self.layers, bool) or not isinstance(self.layers, (int, np.integer)) or self.layers < 1:
-            raise ValueError(f"layers must be an integer >= 1, got {self.layers!r}")
-        object.__setattr__(self, "layers", int(self.layers))
+        object.__setattr__(self, "layers", _check_layers(self.layers))
+        object.__setattr__(self, "layer_offset", _check_layer_offset(self.layer_offset, R0))
 
     @property
     def description(self) -> str:
@@ -560,6 +559,23 @@ def _layer_offset(s, length: float, layers: int, gap: float) -> np.ndarray:
     """Out-of-plane offset of coiled rings: ``gap (k - 1) / 2 (1 - cos(2 pi s / L))``."""
     s = np.asarray(s, dtype=float)
     return 0.5 * gap * (layers - 1) * (1.0 - np.cos(2.0 * math.pi * s / length))
+
+
+#: Layer counts the package can load (SPEC 2: corner A of every layer; defined for two).
+LAYER_COUNTS = (1, 2)
+
+
+def _check_layers(layers) -> int:
+    integral = isinstance(layers, (int, np.integer)) and not isinstance(layers, bool)
+    if not integral or int(layers) not in LAYER_COUNTS:
+        raise ValueError(f"layers {short_repr(layers)} is not allowed: a coiled ring is loaded at corner A of each "
+                         f"layer, which is defined for {' and '.join(map(str, LAYER_COUNTS))} layers (SPEC 2); "
+                         f"allowed: {', '.join(map(str, LAYER_COUNTS))}")
+    return int(layers)
+
+
+def _check_layer_offset(offset, R0: float) -> float:
+    return check_in_range("layer_offset", offset, 0.0, R0, "m")
 
 
 def _coiled_loading(ring, single):
@@ -602,19 +618,15 @@ class CoiledPolygonRing(Ring):
     layer_offset: float = 2e-3
 
     def __post_init__(self) -> None:
-        if isinstance(self.layers, bool) or not isinstance(self.layers, (int, np.integer)) or self.layers < 1:
-            raise ValueError(f"layers must be an integer >= 1, got {self.layers!r}")
+        layers = _check_layers(self.layers)
         base = PolygonRing(self.sides, self.curvature, self.R0, self.corner_radius, self.size)
         object.__setattr__(self, "sides", base.sides)
         object.__setattr__(self, "curvature", base.curvature)
         object.__setattr__(self, "R0", base.R0)
         object.__setattr__(self, "corner_radius", base.corner_radius)
         object.__setattr__(self, "size", base.size)
-        g = float(self.layer_offset)
-        if not math.isfinite(g) or g < 0 or g > base.R0:
-            raise ValueError(f"layer_offset {self.layer_offset!r} m is outside the allowed range [0, R0]")
-        object.__setattr__(self, "layer_offset", g)
-        object.__setattr__(self, "layers", int(self.layers))
+        object.__setattr__(self, "layer_offset", _check_layer_offset(self.layer_offset, base.R0))
+        object.__setattr__(self, "layers", layers)
 
     @cached_property
     def base(self) -> PolygonRing:
@@ -669,7 +681,7 @@ class ArcChainRing(Ring):
     name
         For reports.
 
-    See :meth:`from_dict` for the file format.
+    See :mod:`ringfold.ring_file` for the file format.
     """
 
     pieces: tuple[Segment, ...] = ()
@@ -682,24 +694,35 @@ class ArcChainRing(Ring):
         pieces = tuple(self.pieces)
         if not pieces:
             raise ValueError("an arc-chain ring needs at least one piece")
+        if len(pieces) > MAX_CHAIN_PIECES:
+            raise ValueError(f"the chain has {len(pieces)} pieces; at most {MAX_CHAIN_PIECES} are allowed "
+                             "(every joint is a node of the full-ring mesh)")
         for k, p in enumerate(pieces):
-            if not (math.isfinite(p.length) and p.length > 0 and math.isfinite(p.curvature)):
-                raise ValueError(f"piece {k}: length must be positive and curvature finite, got {p}")
+            check_length(f"piece {k} length", p.length)
+            if p.curvature != 0.0:
+                check_length(f"piece {k} radius", 1.0 / abs(as_number(f"piece {k} curvature", p.curvature)))
         object.__setattr__(self, "pieces", pieces)
-        R0 = float(self.R0)
-        if not math.isfinite(R0) or R0 <= 0:
-            raise ValueError(f"R0 must be a positive length, got {self.R0!r}")
+        R0 = check_length("R0", self.R0)
         object.__setattr__(self, "R0", R0)
         turning = sum(p.turning for p in pieces) / (2 * math.pi)
         if abs(turning - round(turning)) > 1e-6 or round(turning) == 0:
             raise ValueError(f"the chain's total turning is {turning:.6f} x 2 pi; a closed ring needs a "
                              "nonzero integer multiple of 2 pi")
+        if abs(round(turning)) > MAX_TOTAL_TURNS:
+            raise ValueError(f"the chain turns {round(turning)} times; at most {MAX_TOTAL_TURNS} turns are allowed")
         joints, _ = _turtle(pieces, 0j, math.pi)
+        length = sum(p.length for p in pieces)
         gap = abs(joints[-1] - joints[0])
-        if gap > 1e-6 * sum(p.length for p in pieces):
+        if gap > 1e-6 * length:
             raise ValueError(f"the chain does not close: its end is {gap:.4g} m from its start")
         if self.loading is not None:
-            object.__setattr__(self, "loading", tuple(self.loading))
+            loading = tuple(self.loading)
+            _check_loading_points(loading, length)
+            object.__setattr__(self, "loading", loading)
+        if not isinstance(self.symmetric, bool):
+            raise ValueError(f"symmetric must be true or false, got {short_repr(self.symmetric)}")
+        if self.symmetric:
+            _check_double_mirror_symmetry(pieces, length, self.loading)
 
     @property
     def segments(self) -> tuple[Segment, ...]:
@@ -719,51 +742,51 @@ class ArcChainRing(Ring):
             return self.loading
         return super().loading_points
 
-    @classmethod
-    def from_dict(cls, data: dict) -> "ArcChainRing":
-        """Build from a mapping (e.g. a parsed JSON file); lengths in millimetres.
 
-        Format::
+def _check_loading_points(loading: tuple[LoadingPoint, ...], length: float) -> None:
+    """At least two loading points, on the ring (``0 <= s < L``), at distinct places."""
+    if len(loading) < 2:
+        raise ValueError(f"a ring needs at least two loading points, got {len(loading)}")
+    for k, lp in enumerate(loading):
+        if not lp.s < length:
+            raise ValueError(f"loading point {k} at s = {lp.s:.6g} m lies beyond the ring's length {length:.6g} m "
+                             "(give 'at' as a fraction in [0, 1))")
+    s = np.sort([lp.s for lp in loading])
+    gaps = np.diff(np.append(s, s[0] + length))
+    if np.min(gaps) <= 1e-6 * length:
+        raise ValueError("two loading points are at the same place; loading points must be distinct")
 
-            {"name": "my ring", "R0": 200,
-             "pieces": [{"arc": {"radius": 100, "angle": 270}},   # degrees, + = left
-                        {"line": {"length": 50}}, ...],
-             "loading": [{"at": 0.0, "sense": -1}, {"at": 0.5, "sense": -1}],  # fractions of L
-             "symmetric": false}
-        """
-        known = {"name", "R0", "pieces", "loading", "symmetric"}
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"unknown ring keys {sorted(unknown)}; allowed: {sorted(known)}")
-        mm = MM
-        pieces = []
-        for k, item in enumerate(data.get("pieces", [])):
-            if not isinstance(item, dict) or len(item) != 1:
-                raise ValueError(f"piece {k}: expected one of {{'arc': ...}} or {{'line': ...}}, got {item!r}")
-            (kind, spec), = item.items()
-            if kind == "arc":
-                r, ang = float(spec["radius"]) * mm, math.radians(float(spec["angle"]))
-                if r <= 0 or ang == 0:
-                    raise ValueError(f"piece {k}: arc radius must be positive and angle nonzero, got {spec}")
-                pieces.append(Segment(r * abs(ang), math.copysign(1.0 / r, ang), SegmentKind.ARC))
-            elif kind == "line":
-                pieces.append(Segment(float(spec["length"]) * mm, 0.0, SegmentKind.SIDE))
-            else:
-                raise ValueError(f"piece {k}: unknown kind {kind!r}; allowed: 'arc', 'line'")
-        total = sum(p.length for p in pieces)
-        loading = None
-        if "loading" in data:
-            loading = tuple(LoadingPoint(float(p["at"]) * total, int(p["sense"])) for p in data["loading"])
-        return cls(tuple(pieces), float(data.get("R0", 200.0)) * mm, loading, bool(data.get("symmetric", False)),
-                   str(data.get("name", "arc chain")))
 
-    @classmethod
-    def from_file(cls, path) -> "ArcChainRing":
-        """Read :meth:`from_dict`'s format from a JSON file."""
-        import json
-        from pathlib import Path
+def _check_double_mirror_symmetry(pieces: tuple[Segment, ...], length: float,
+                                  loading: tuple[LoadingPoint, ...] | None) -> None:
+    """Raise unless the chain has the two mirror axes it declares (through ``s = 0, L/2``
+    and ``s = L/4, 3L/4``): its natural curvature is even about ``s = 0`` and ``s = L/4``
+    (which makes the centreline mirror-symmetric about both axes), and the loading points
+    are the two on the first axis."""
+    ends = np.cumsum([p.length for p in pieces])
+    kappa = np.array([p.curvature for p in pieces])
+    breaks = np.concatenate([[0.0], ends[:-1]])
+    images = np.concatenate([breaks, -breaks, 0.5 * length - breaks, 0.5 * length + breaks]) % length
+    grid = np.unique(np.concatenate([images, [length]]))
+    mids = 0.5 * (grid[:-1] + grid[1:])
+    mids = mids[np.diff(grid) > 1e-9 * length]
 
-        return cls.from_dict(json.loads(Path(path).read_text()))
+    def k_at(s):
+        idx = np.minimum(np.searchsorted(ends, np.asarray(s) % length, side="right"), len(pieces) - 1)
+        return kappa[idx]
+
+    scale = max(float(np.max(np.abs(kappa))), 1.0 / length)
+    worst = max(float(np.max(np.abs(k_at(mids) - k_at(-mids)))),
+                float(np.max(np.abs(k_at(mids) - k_at(0.5 * length - mids)))))
+    if worst > 1e-9 * scale:
+        raise ValueError("the ring is declared symmetric but is not: its curvature is not mirror-symmetric about "
+                         "the loading points and the axis orthogonal to them (set symmetric to false; the full-ring "
+                         "model folds any ring)")
+    if loading is not None:
+        at = sorted((lp.s % length) / length for lp in loading)
+        if len(at) != 2 or abs(at[0]) > 1e-9 or abs(at[1] - 0.5) > 1e-9:
+            raise ValueError("a ring declared symmetric is loaded at the two points of its mirror axis, at = 0 and "
+                             "0.5; give no loading (the default) or set symmetric to false")
 
 
 def eight_ring(R0: float = 0.2, waist_ratio: float = 0.2) -> ArcChainRing:

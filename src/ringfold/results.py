@@ -25,6 +25,7 @@ from ._version import __version__
 from .continuation import Branch, ContinuationSettings, SpecialPoint
 from .continuation import Status as ContinuationStatus
 from .interpolation import hermite_basis
+from .limits import refuse_enum_value
 from .geometry import Ring, SegmentKind
 from .section import Material, Section, Stiffness
 
@@ -42,6 +43,8 @@ class Model(enum.StrEnum):
     A string enum: a member equals its value (``Model.ROD == "rod"``), so JSON, stores and
     command lines carry the value and compare with it directly.
     """
+
+    _missing_ = classmethod(refuse_enum_value)
 
     ROD = "rod"  # symmetric quarter-ring Kirchhoff rod (SPEC 3)
     DER = "der"  # full-ring discrete elastic rod (SPEC 5)
@@ -65,6 +68,7 @@ class FoldStatus(enum.Enum):
     TURNED_BACK = "turned_back"        # the path turned back past theta = 0
     SOLVER_STOPPED = "solver_stopped"  # an external solver (CalculiX) ended before theta_end
     TIMED_OUT = "timed_out"            # an external solver was stopped by the timeout
+    CHECK_FAILED = "check_failed"      # reached the end, but misses its own closed-form check
 
     @property
     def ok(self) -> bool:
@@ -95,6 +99,8 @@ _STATUS_EXPLANATIONS = {
     FoldStatus.TURNED_BACK: "the path turned back past the flat start instead of folding",
     FoldStatus.SOLVER_STOPPED: "the external solver stopped before the final bending angle",
     FoldStatus.TIMED_OUT: "the external solver was stopped by the time limit",
+    FoldStatus.CHECK_FAILED: "the path reached the force-free folded state, but its energy misses the closed form "
+                             "8 pi^2 alpha R0 / L_ring by more than the model's tolerance: not a trustworthy result",
 }
 
 

@@ -15,14 +15,11 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+from .limits import MODULUS_RANGE, as_number, check_in_range, check_length
+
 __all__ = ["Material", "Section", "Stiffness", "torsion_factor"]
 
 
-def _require_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
 
 
 def torsion_factor(aspect: float, rtol: float = 1e-15) -> float:
@@ -46,9 +43,7 @@ def torsion_factor(aspect: float, rtol: float = 1e-15) -> float:
     float
         ``lambda`` in (0, 1); 0.8424 for ``aspect = 4``.
     """
-    aspect = _require_positive("aspect ratio", aspect)
-    if aspect < 1.0:
-        raise ValueError(f"aspect ratio must be >= 1 (long side over short side), got {aspect}")
+    aspect = check_in_range("aspect ratio", aspect, 1.0, math.inf)
     total = 0.0
     k = 1
     while True:
@@ -77,8 +72,9 @@ class Material:
     poisson_ratio: float = 0.3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "youngs_modulus", _require_positive("youngs_modulus (E)", self.youngs_modulus))
-        nu = float(self.poisson_ratio)
+        object.__setattr__(self, "youngs_modulus",
+                           check_in_range("youngs_modulus (E)", self.youngs_modulus, *MODULUS_RANGE, "Pa"))
+        nu = as_number("poisson_ratio (nu)", self.poisson_ratio)
         if not (-1.0 < nu < 0.5):
             raise ValueError(f"poisson_ratio (nu) {nu!r} is outside the allowed range (-1, 0.5)")
         object.__setattr__(self, "poisson_ratio", nu)
@@ -106,8 +102,8 @@ class Section:
     height: float = 2e-3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "thickness", _require_positive("thickness (t)", self.thickness))
-        object.__setattr__(self, "height", _require_positive("height (h)", self.height))
+        object.__setattr__(self, "thickness", check_length("thickness (t)", self.thickness))
+        object.__setattr__(self, "height", check_length("height (h)", self.height))
 
     @property
     def aspect_ratio(self) -> float:

@@ -15,21 +15,79 @@ choose models or fold.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
-from .geometry import ArcChainRing, CircleRing, CoiledPolygonRing, PolygonRing, Ring, SizeConvention, eight_ring
+from .geometry import CircleRing, CoiledPolygonRing, PolygonRing, Ring, SizeConvention, eight_ring
+from .limits import refuse_enum_value
+from .ring_file import read_ring_file, ring_from_dict
+from .section import Section
+from .units import MM
 
-__all__ = ["RingFamily", "build_ring"]
+__all__ = ["MAX_SECTION_ASPECT", "SLENDERNESS", "OutsideValidity", "RingFamily", "build_ring", "check_validity"]
+
+#: The strip's cross-section over the ring's equivalent radius ``L_ring / (2 pi layers)``:
+#: above this the ring is no longer a slender rod.
+SLENDERNESS = 0.1
+
+#: Largest ratio of the section's long side to its short side: beyond it the strip is a
+#: plate, not a rod (its cross-section deforms, which the rod's constitutive law ignores).
+MAX_SECTION_ASPECT = 100.0
+
+
+class OutsideValidity(ValueError):
+    """Specifications outside the range where the models are valid (the message says which rule)."""
 
 
 class RingFamily(enum.Enum):
     """The kinds of ring a front end can ask for."""
 
+    _missing_ = classmethod(refuse_enum_value)
+
     POLYGON = "polygon"  # regular polygon with curved sides and rounded corners (coiled when layers > 1)
     CIRCLE = "circle"    # circular ring (coiled when layers > 1)
     EIGHT = "eight"      # the 8-shaped ring that folds into one straight-line loop
     CHAIN = "chain"      # a general closed chain of arcs and lines (ring file)
+
+
+def check_validity(ring: Ring, section: Section) -> None:
+    """Raise :class:`OutsideValidity` unless the rod models apply to ``ring`` with ``section``.
+
+    The rules (a rod is a body much longer than its cross-section, bent to radii much
+    larger than its cross-section):
+
+    - slender: the section's sides are at most :data:`SLENDERNESS` times the ring's
+      equivalent radius ``L_ring / (2 pi layers)``;
+    - in-plane radii of curvature (corners, sides, arcs) at least the thickness ``t`` (the
+      in-plane bending strain of a naturally curved strip is ``t / (2 r)``);
+    - the section's aspect ratio at most :data:`MAX_SECTION_ASPECT`.
+    """
+    t, h = section.thickness, section.height
+    radius = ring.length / (2.0 * math.pi * ring.layers)
+    if max(t, h) > SLENDERNESS * radius:
+        raise OutsideValidity(
+            f"the section (t = {_length(t)}, h = {_length(h)}) is not slender against the ring: its sides must be at "
+            f"most {SLENDERNESS:g} x the ring's equivalent radius L_ring / (2 pi) = {_length(radius)}, i.e. <= "
+            f"{_length(SLENDERNESS * radius)}")
+    curved = [abs(seg.curvature) for seg in ring.segments if seg.curvature != 0.0]
+    if curved:
+        r_min = 1.0 / max(curved)
+        if r_min < t:
+            raise OutsideValidity(
+                f"the ring's smallest in-plane radius of curvature ({_length(r_min)}, e.g. the corner radius rc) is "
+                f"below the strip thickness t = {_length(t)}: a rod must be bent to radii of at least its thickness "
+                f"(allowed: rc >= t)")
+    aspect = max(t, h) / min(t, h)
+    if aspect > MAX_SECTION_ASPECT:
+        raise OutsideValidity(
+            f"the section's sides t = {_length(t)} and h = {_length(h)} differ by a factor {aspect:.4g}; at most "
+            f"{MAX_SECTION_ASPECT:g} is allowed (beyond it the strip is a plate, not a rod)")
+
+
+def _length(x: float) -> str:
+    """A length for messages: in mm below a metre (the units of the command line and files)."""
+    return f"{x / MM:.4g} mm" if x < 1.0 else f"{x:.4g} m"
 
 
 def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6, curvature: float = 0.0,
@@ -53,7 +111,7 @@ def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6,
     waist_ratio
         The 8-shaped ring's waist radius over its lobe radius.
     chain
-        A ring-file mapping (:meth:`~ringfold.geometry.ArcChainRing.from_dict`) or the path
+        A ring-file mapping (:func:`ringfold.ring_file.ring_from_dict`) or the path
         of a JSON ring file.
 
     Raises
@@ -77,5 +135,5 @@ def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6,
     if chain is None:
         raise ValueError("a chain ring needs its pieces: a ring-file mapping or the path of a JSON ring file")
     if isinstance(chain, Mapping):
-        return ArcChainRing.from_dict(dict(chain))
-    return ArcChainRing.from_file(chain)
+        return ring_from_dict(chain)
+    return read_ring_file(chain)

@@ -73,8 +73,9 @@ def _imported_from(pythonpath: Path) -> str:
     import os
 
     env = {**os.environ, "PYTHONPATH": str(pythonpath)}
-    return subprocess.run([sys.executable, "-c", "import ringfold; print(ringfold.__file__)"], env=env,
-                          capture_output=True, text=True, check=True).stdout
+    # where the package is found, without executing it (the copy has deliberate import cycles)
+    code = "import importlib.util; print(importlib.util.find_spec('ringfold').origin)"
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
 
 
 def test_no_submodule_imports_the_package_root():

@@ -141,7 +141,7 @@ def test_bad_ring_file(tmp_path):
     assert res.exit_code == 2 and "total turning" in res.output
     ring_file.write_text(json.dumps({"pieces": [{"spiral": {}}]}))
     res = CliRunner().invoke(main, ["fold", "--ring-file", str(ring_file), "--model", "der", "--out", str(tmp_path)])
-    assert res.exit_code == 2 and "unknown kind 'spiral'" in res.output
+    assert res.exit_code == 2 and "pieces[0]: unknown key 'spiral'; allowed: arc, line" in res.output
 
 
 @pytest.mark.slow

@@ -108,7 +108,7 @@ def test_natural_curvature_jumps_at_joints():
     ({"sides": 6, "curvature": 3.2}, r"outside"),
     ({"sides": 2}, r"integer >= 3"),
     ({"sides": 6.0}, r"integer >= 3"),
-    ({"sides": 6, "R0": 0.0}, r"R0 must be a positive"),
+    ({"sides": 6, "R0": 0.0}, r"R0 0.0 m is outside the allowed range \[1e-09, 1e\+06\] m"),
     ({"sides": 6, "corner_radius": -1e-3}, r"corner_radius"),
     ({"sides": 6, "corner_radius": 1.0}, r"\(0, R0"),
 ])

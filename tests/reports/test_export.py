@@ -122,7 +122,7 @@ def test_cli_export_of_a_study_folder(computed, tmp_path):
     _, out = computed
     r = CliRunner().invoke(main, ["export", str(out), "--out", str(tmp_path), "--frames", "5"])
     assert r.exit_code == 0, r.output
-    assert len(list(tmp_path.glob("*.nc"))) == len(list((out / "cache").glob("*.pkl"))) == 4
+    assert len(list(tmp_path.glob("*.nc"))) == len(list((out / "cache").glob("*.fold.npz"))) == 4
     series = sorted(tmp_path.glob("*/fold.vtk.series"))
     assert len(series) == 4
     assert all(len(json.loads(s.read_text())["files"]) == 5 for s in series)

@@ -129,7 +129,7 @@ def test_run_folds_every_job_in_worker_processes_and_caches_each(computed):
             assert result.path.theta[-1] == pytest.approx(math.pi)
         assert results[Model.DER].options == DEROptions(nodes=NODES)
     for o in run.outcomes:
-        assert o.cache_path == out / "cache" / f"{o.job.key}.pkl" and o.cache_path.is_file()
+        assert o.cache_path == out / "cache" / f"{o.job.key}.fold.npz" and o.cache_path.is_file()
     # the worker caches before it reports: every outcome is computed (first run) or cached
     assert {o.source for o in run.outcomes} <= {JobSource.COMPUTED, JobSource.CACHE}
     # the two models agree on the straight hexagon (README: within 0.3 % at 240 nodes;
@@ -158,14 +158,14 @@ def test_resume_recomputes_only_the_missing_fold(computed, tmp_path, monkeypatch
     shutil.copytree(out / "cache", tmp_path / "cache")
     st = reduced_study()
     lost = next(j for j in st.jobs() if j.case == "c = 0" and j.model is Model.ROD)
-    (tmp_path / "cache" / f"{lost.key}.pkl").unlink()
+    (tmp_path / "cache" / f"{lost.key}.fold.npz").unlink()
     calls = _count_folds(monkeypatch)
     run = run_study(st, tmp_path, workers=1)
     assert len(calls) == 1 and calls[0][0] == lost.ring and calls[0][1] is Model.ROD
     sources = {(o.job.case, o.job.model): o.source for o in run.outcomes}
     assert sources.pop(("c = 0", Model.ROD)) is JobSource.COMPUTED
     assert set(sources.values()) == {JobSource.CACHE}
-    assert (tmp_path / "cache" / f"{lost.key}.pkl").is_file()
+    assert (tmp_path / "cache" / f"{lost.key}.fold.npz").is_file()
 
 
 def test_interrupted_run_keeps_finished_folds_and_resumes(tmp_path, monkeypatch):
@@ -176,7 +176,7 @@ def test_interrupted_run_keeps_finished_folds_and_resumes(tmp_path, monkeypatch)
 
     with pytest.raises(KeyboardInterrupt):
         run_study(st, tmp_path, workers=1, progress=interrupt)
-    cached = sorted(p.name for p in (tmp_path / "cache").glob("*.pkl"))
+    cached = sorted(p.name for p in (tmp_path / "cache").glob("*.fold.npz"))
     assert len(cached) == 1
     calls = _count_folds(monkeypatch)
     run = run_study(st, tmp_path, workers=1)
@@ -189,7 +189,7 @@ def test_unreadable_cache_file_is_recomputed(tmp_path, monkeypatch):
     st = reduced_study().reduced(["c = 0"], models=[Model.ROD])
     (job,) = st.jobs()
     (tmp_path / "cache").mkdir()
-    (tmp_path / "cache" / f"{job.key}.pkl").write_bytes(b"not a pickle")
+    (tmp_path / "cache" / f"{job.key}.fold.npz").write_bytes(b"not a pickle")
     calls = _count_folds(monkeypatch)
     run = run_study(st, tmp_path, workers=1)
     assert len(calls) == 1 and run.outcomes[0].source is JobSource.COMPUTED

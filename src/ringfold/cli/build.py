@@ -15,9 +15,34 @@ from pathlib import Path
 
 import click
 
+from ..geometry import LAYER_COUNTS
+from ..limits import LENGTH_RANGE, MODULUS_RANGE
 from ..units import GPA, MM
 
-__all__ = ["RingValues", "build_specs", "require_applicable", "usage_error"]
+__all__ = ["RingValues", "build_specs", "given_options", "require_applicable", "usage_error"]
+
+
+def given_options(ctx: click.Context | None = None) -> frozenset[str]:
+    """The parameter names the user set on the command line (or in the environment)."""
+    from click.core import ParameterSource
+
+    ctx = ctx or click.get_current_context()
+    return frozenset(name for name in ctx.params
+                     if ctx.get_parameter_source(name) in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT))
+
+
+#: The options each ring family ignores: setting them is an error, not silence.
+_NOT_FOR = {
+    "ring_file": (("sides", "--polygon"), ("curvature", "--curvature"), ("R0", "--R0"),
+                  ("corner_radius", "--corner-radius"), ("size", "--size"), ("layers", "--layers"),
+                  ("circle", "--circle"), ("eight", "--eight")),
+    "eight": (("sides", "--polygon"), ("curvature", "--curvature"), ("corner_radius", "--corner-radius"),
+              ("size", "--size"), ("layers", "--layers"), ("circle", "--circle")),
+    "circle": (("sides", "--polygon"), ("curvature", "--curvature"), ("corner_radius", "--corner-radius"),
+               ("size", "--size")),
+}
+_FAMILY_FLAG = {"ring_file": "--ring-file (the file gives the ring's pieces and R0)",
+                "eight": "--eight (the 8-shaped ring has its own shape)", "circle": "--circle"}
 
 
 def usage_error(exc: Exception) -> click.UsageError:
@@ -44,27 +69,44 @@ class RingValues:
     eight: bool = False
 
 
-def _check_positive(values: RingValues) -> None:
-    for flag, value, unit in (("--R0", values.R0, "mm"), ("--corner-radius", values.corner_radius, "mm"),
-                              ("--thickness", values.thickness, "mm"), ("--height", values.height, "mm"),
-                              ("--E", values.E, "GPa")):
-        if not (math.isfinite(value) and value > 0):
-            raise click.UsageError(f"{flag} {value:g} {unit} is not allowed: it must be a positive number")
+def _check_ranges(values: RingValues) -> None:
+    """The option values against the package's ranges, in the units the user typed."""
+    lengths = tuple(x / MM for x in LENGTH_RANGE)
+    moduli = tuple(x / GPA for x in MODULUS_RANGE)
+    for flag, value, unit, (low, high) in (("--R0", values.R0, "mm", lengths),
+                                           ("--corner-radius", values.corner_radius, "mm", lengths),
+                                           ("--thickness", values.thickness, "mm", lengths),
+                                           ("--height", values.height, "mm", lengths), ("--E", values.E, "GPa", moduli)):
+        if not (math.isfinite(value) and low <= value <= high):
+            raise click.UsageError(f"{flag} {value:g} {unit} is not allowed: it must be a number in "
+                                   f"[{low:g}, {high:g}] {unit}")
     if values.corner_radius > values.R0:
         raise click.UsageError(f"--corner-radius {values.corner_radius:g} mm is not allowed: it must lie in "
                                f"(0, R0 = {values.R0:g} mm]")
-    if values.layers < 1:
-        raise click.UsageError(f"--layers {values.layers} is not allowed: it must be an integer >= 1")
+    if values.layers not in LAYER_COUNTS:
+        raise click.UsageError(f"--layers {values.layers} is not allowed: coiled rings are loaded at corner A of "
+                               f"each layer, defined for {' and '.join(map(str, LAYER_COUNTS))} layers; allowed: "
+                               f"{', '.join(map(str, LAYER_COUNTS))}")
 
 
-def build_specs(values: RingValues):
-    """``(ring, section, material)`` in SI units from the option values."""
+def build_specs(values: RingValues, given: frozenset[str] | None = None):
+    """``(ring, section, material)`` in SI units from the option values.
+
+    ``given`` (:func:`given_options`): the options the user set; one that the chosen ring
+    family ignores is an error.
+    """
     from ..section import Material, Section
-    from ..specs import RingFamily, build_ring
+    from ..specs import RingFamily, build_ring, check_validity
 
-    _check_positive(values)
+    _check_ranges(values)
     if sum(bool(x) for x in (values.circle, values.ring_file, values.eight)) > 1:
         raise click.UsageError("choose at most one of --circle, --ring-file and --eight")
+    chosen = "ring_file" if values.ring_file is not None else "eight" if values.eight else \
+        "circle" if values.circle else None
+    if chosen is not None and given is not None:
+        for name, flag in _NOT_FOR[chosen]:
+            if name in given:
+                raise click.UsageError(f"{flag} does not apply with {_FAMILY_FLAG[chosen]}: drop it")
     if values.circle and values.layers > 1:
         raise click.UsageError("--circle with --layers > 1: use --polygon with --layers for coiled rings")
     if values.ring_file is not None:
@@ -81,6 +123,7 @@ def build_specs(values: RingValues):
                           layer_offset=values.height * MM, chain=values.ring_file)
         section = Section(thickness=values.thickness * MM, height=values.height * MM)
         material = Material(youngs_modulus=values.E * GPA, poisson_ratio=values.nu)
+        check_validity(ring, section)
     except (ValueError, KeyError, TypeError) as exc:
         raise usage_error(exc) from None
     return ring, section, material

@@ -9,16 +9,18 @@ missing ``ccx`` exits with status 2 and says how to install it.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
 import click
 
+from ..fe.calibration import CalibrationError
 from ..units import MM
 from .build import build_specs, usage_error
-from .options import pop_ring_values, ring_section_material_options
-from .output import FractionBar, format_summary, write_fold_outputs
+from .options import OUTPUT_FILE, OUTPUT_FOLDER, pop_ring_values, ring_section_material_options
+from .output import FractionBar, format_summary, prepare_output_file, prepare_output_folder, write_fold_outputs
 
 __all__ = ["compare", "fe"]
 
@@ -89,7 +91,7 @@ def fe():
 @fe.command("export")
 @ring_section_material_options
 @_fe_options
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), default=Path("ring.inp"),
+@click.option("--out", "out_path", type=OUTPUT_FILE, default=Path("ring.inp"),
               help="Deck file to write (.inp).")
 def export(out_path, element_size, corner_elements, part, full_ring, step_time, increments, torsion_calibration,
            ccx_path, **ring_kwargs):
@@ -102,6 +104,7 @@ def export(out_path, element_size, corner_elements, part, full_ring, step_time, 
     ring, section, material = _specs(ring_kwargs)
     options = _options(element_size, corner_elements, part, full_ring, step_time, increments, torsion_calibration)
     _check_mesh(ring, options)
+    prepare_output_file(out_path)
     from ..fe.deck import fold_deck
     from ..fe.options import TorsionCalibration
     from ..results import Loading
@@ -111,7 +114,10 @@ def export(out_path, element_size, corner_elements, part, full_ring, step_time, 
         from ..fe.calibration import calibrate_torsion
 
         exe = _find_ccx(ccx_path)
-        cal = calibrate_torsion(section, material, options.element_size, ccx=exe)
+        try:
+            cal = calibrate_torsion(section, material, options.element_size, ccx=exe)
+        except CalibrationError as exc:
+            raise click.ClickException(f"the torsion calibration with {exe} failed: {exc}") from None
         nu = cal.poisson_ratio
         click.echo(f"torsion calibration: expanded beam GJ_fe/GJ = {cal.stiffness_ratio:.4f}; deck nu = {nu:.4f} "
                    f"(check: GJ off by {100 * cal.check_error:+.3f} %)", err=True)
@@ -121,13 +127,22 @@ def export(out_path, element_size, corner_elements, part, full_ring, step_time, 
                f"{options.part.value} ring)")
 
 
+def _check_timeout(timeout) -> None:
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise click.UsageError(f"--timeout {timeout:g} is not allowed: it must be a positive number of seconds")
+
+
 def _run_fe(ring, section, material, options, exe, folder, timeout, show):
     from ..fe.solve import solve
 
     if show:
         click.echo(f"finite elements: {ring.description}, {options.part.value} ring ...", err=True)
     with FractionBar(show, "ccx: theta 0 -> pi", eta=True) as bar:
-        return solve(ring, section, material, options=options, ccx=exe, folder=folder, timeout=timeout, progress=bar)
+        try:
+            return solve(ring, section, material, options=options, ccx=exe, folder=folder, timeout=timeout,
+                         progress=bar)
+        except CalibrationError as exc:
+            raise click.ClickException(f"the torsion calibration with {exe} failed: {exc}") from None
 
 
 def _fe_extra(result) -> dict:
@@ -164,7 +179,7 @@ def _fe_summary_lines(result) -> dict:
 @fe.command("run")
 @ring_section_material_options
 @_fe_options
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-fe"),
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-fe"),
               help="Folder for curves.csv, summary.json, the figures and ccx's files (in ccx/).")
 @click.option("--timeout", type=float, default=None, help="Stop ccx after this many seconds (path kept).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
@@ -181,12 +196,13 @@ def run(out_dir, timeout, as_json, no_figures, quiet, element_size, corner_eleme
     options = _options(element_size, corner_elements, part, full_ring, step_time, increments, torsion_calibration)
     _check_mesh(ring, options)
     exe = _find_ccx(ccx_path)
+    _check_timeout(timeout)
+    prepare_output_folder(out_dir)
     from ..analysis import summarize
     from ..io import summary_to_json
 
     show = not quiet and not as_json
     t0 = time.perf_counter()
-    out_dir.mkdir(parents=True, exist_ok=True)
     result = _run_fe(ring, section, material, options, exe, out_dir / "ccx", timeout, show)
     summary = summarize(result)
     extra = _fe_extra(result)
@@ -205,7 +221,7 @@ def run(out_dir, timeout, as_json, no_figures, quiet, element_size, corner_eleme
 @click.command()
 @ring_section_material_options
 @_fe_options
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-compare"),
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-compare"),
               help="Folder for comparison.json, comparison.png and ccx's files.")
 @click.option("--no-fe", is_flag=True, help="Compare the rod and full-ring models only (no ccx run).")
 @click.option("--timeout", type=float, default=None, help="Stop ccx after this many seconds (path kept).")
@@ -222,13 +238,16 @@ def compare(out_dir, no_fe, timeout, as_json, quiet, element_size, corner_elemen
     options = _options(element_size, corner_elements, part, full_ring, step_time, increments, torsion_calibration)
     _check_mesh(ring, options)
     exe = None if no_fe else _find_ccx(ccx_path)
+    _check_timeout(timeout)
+    prepare_output_folder(out_dir)
     from ..compare import compare as compare_results
     from ..compare import format_comparison
     from ..fold import ModelNotApplicable
     from ..fold import fold as fold_ring
     from ..io import json_ready
+    from ..files import write_text_atomic
     from ..plotting.compare import plot_comparison
-    from ..plotting.style import SAVE_DPI
+    from ..plotting.style import save_figure
     from ..results import Model
 
     show = not quiet and not as_json
@@ -241,17 +260,15 @@ def compare(out_dir, no_fe, timeout, as_json, quiet, element_size, corner_elemen
         results["der"] = fold_ring(ring, section, material, model=Model.DER)
     except (ValueError, NotImplementedError) as exc:
         notes.append(f"full-ring model skipped: {exc}")
-    out_dir.mkdir(parents=True, exist_ok=True)
     if not no_fe:
         results["fe"] = _run_fe(ring, section, material, options, exe, out_dir / "ccx", timeout, show)
         if not results["fe"].status.ok:
             notes.append(f"finite elements: {results['fe'].message}")
     table = compare_results(results, reference="rod", notes=tuple(notes))
     fig = plot_comparison(results)
-    fig.savefig(out_dir / "comparison.png", dpi=SAVE_DPI)
-    fig.clear()
+    save_figure(fig, out_dir / "comparison.png")
     document = json.dumps(json_ready(table.to_dict()), indent=2)
-    (out_dir / "comparison.json").write_text(document + "\n")
+    write_text_atomic(out_dir / "comparison.json", document + "\n")
     if as_json:
         click.echo(document)
     else:

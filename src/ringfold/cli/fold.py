@@ -17,16 +17,16 @@ from pathlib import Path
 import click
 
 from ..geometry import SizeConvention
-from .build import build_specs, require_applicable, usage_error
-from .options import pop_ring_values, ring_family_options
-from .output import FractionBar, format_summary, write_fold_outputs
+from .build import build_specs, given_options, require_applicable, usage_error
+from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
+from .output import FractionBar, format_summary, prepare_output_folder, write_fold_outputs
 
 __all__ = ["fold", "range_", "validate"]
 
 
 @click.command()
 @ring_family_options
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-out"),
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-out"),
               help="Folder for curves.csv, summary.json and the figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures (faster).")
@@ -42,7 +42,7 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring
 
     Example: ringfold fold --polygon 6 --curvature -1.8
     """
-    ring, section, material = build_specs(pop_ring_values(ring_options))
+    ring, section, material = build_specs(pop_ring_values(ring_options), given_options())
     from ..analysis import summarize
     from ..fold import fold as fold_ring
     from ..io import summary_to_json
@@ -60,6 +60,8 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring
     elif nodes is not None or perturbation:
         raise click.UsageError("--nodes and --perturbation apply to the full-ring model: add --model der")
     require_applicable(ring, model, options)
+    _check_fold(ring, section, model, options)
+    prepare_output_folder(out_dir)
     show_progress = not quiet and not as_json
     if show_progress:
         click.echo(f"folding {ring.description} ...", err=True)
@@ -67,15 +69,40 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring
     with FractionBar(show_progress) as bar:
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
     summary = summarize(result)
-    files = write_fold_outputs(result, summary, out_dir, figures=not no_figures)
+    notes = _changed_values(result, nodes)
+    if not as_json:  # with --json the notes are in the document
+        for note in notes:
+            click.echo(f"note: {note}", err=True)
+    extra = {"notes": notes} if notes else {}
+    files = write_fold_outputs(result, summary, out_dir, figures=not no_figures and len(result.path) > 0, **extra)
     if as_json:
-        click.echo(summary_to_json(summary))
+        click.echo(summary_to_json(summary, **extra))
     else:
         click.echo(format_summary(summary, out_dir=out_dir, files=list(files)))
         if show_progress:
             click.echo(f"total time (with analysis and figures) {time.perf_counter() - t0:.2f} s", err=True)
     if not result.status.ok:
         sys.exit(1)
+
+
+def _check_fold(ring, section, model, options) -> None:
+    """Refuse folds the models cannot do well or in reasonable time, before any work."""
+    from ..fold import ProblemTooLarge, check_cost
+
+    try:
+        check_cost(ring, model, options)
+    except (ProblemTooLarge, ValueError) as exc:
+        raise usage_error(exc) from None
+
+
+def _changed_values(result, nodes) -> list[str]:
+    """What the model changed of the values asked for (reported, never silent)."""
+    notes = []
+    if nodes is not None and result.model_data.get("nodes", nodes) != nodes:
+        notes.append(f"--nodes {nodes}: the full-ring mesh needs {result.model_data['nodes']} nodes (a node at every "
+                     "joint and at most 0.15 rad of natural turning per edge in the corners); used "
+                     f"{result.model_data['nodes']}")
+    return notes
 
 
 @click.command("range")

@@ -14,7 +14,22 @@ import click
 from ..geometry import SizeConvention
 from .build import RingValues
 
-__all__ = ["RING_OPTION_NAMES", "pop_ring_values", "ring_family_options", "ring_section_material_options"]
+__all__ = ["OUTPUT_FILE", "OUTPUT_FOLDER", "RING_OPTION_NAMES", "pop_ring_values", "ring_family_options",
+           "ring_section_material_options"]
+
+
+class _OutputPath(click.Path):
+    """A path option for outputs: an empty value is an error (it would mean the current folder)."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and not value.strip():
+            self.fail("an empty path is not allowed: give a folder or file name", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+#: The type of ``--out`` options naming a folder, and one naming a file.
+OUTPUT_FOLDER = _OutputPath(file_okay=False, path_type=Path)
+OUTPUT_FILE = _OutputPath(dir_okay=False, path_type=Path)
 
 
 def _apply(f, options):

@@ -17,7 +17,39 @@ from pathlib import Path
 
 import click
 
-__all__ = ["FractionBar", "NullBar", "count_bar", "format_summary", "write_fold_outputs"]
+__all__ = ["FractionBar", "NullBar", "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder",
+           "write_fold_outputs"]
+
+
+def prepare_output_folder(path: Path, option: str = "--out") -> Path:
+    """Create ``path`` (with its parents) and check that files can be written there.
+
+    Called before any computation, so that an unusable folder (under a file, read-only,
+    an empty name, a full disk) is an error at once, not after minutes of folding.
+    """
+    if str(path).strip() == "":
+        raise click.UsageError(f"{option} '' is not allowed: give a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        if not path.is_dir():
+            raise NotADirectoryError(f"{path} is not a folder")
+        import tempfile
+
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".ringfold-write-test-"):
+            pass
+    except OSError as exc:
+        raise click.UsageError(f"{option} {path} is not a writable folder: {exc.strerror or exc}") from None
+    return path
+
+
+def prepare_output_file(path: Path, option: str = "--out") -> Path:
+    """Check that a file can be written at ``path`` (its folder is created if missing)."""
+    if str(path).strip() == "" or path.name == "":
+        raise click.UsageError(f"{option} {str(path)!r} is not allowed: give a file name")
+    if path.is_dir():
+        raise click.UsageError(f"{option} {path} is a folder; give a file name")
+    prepare_output_folder(path.parent if str(path.parent) else Path("."), option)
+    return path
 
 
 class NullBar:
@@ -65,6 +97,19 @@ class FractionBar:
             self.done = n
 
 
+def _value(summary, name: str, spec: str, unit: str = "") -> str:
+    """``name`` of the summary formatted with ``spec``, or "none (why)" when it is null."""
+    value = getattr(summary, name)
+    if value is None:
+        return f"none ({summary.null_reasons.get(name, 'not computed')})"
+    return f"{format(value, spec)}{unit}"
+
+
+def _yes_no(summary, name: str) -> str:
+    value = getattr(summary, name)
+    return "unknown" if value is None else ("yes" if value else "no")
+
+
 def format_summary(summary, *, title: str = "ringfold", model_line: str | None = None,
                    path_line: str | None = None, extra_lines: Sequence[str] = (), out_dir: Path | None = None,
                    files: Sequence[str] = ()) -> str:
@@ -72,29 +117,40 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
 
     ``model_line`` and ``path_line`` replace the generic descriptions of the model and of
     the path (a model with more to say, like the finite elements); ``extra_lines`` are
-    added before the timing.
+    added before the timing. A quantity the path does not support is printed as "none"
+    with the reason.
     """
     s = summary
-    pct = 100.0 * s.packing_ratio if math.isfinite(s.packing_ratio) else math.nan
     model = model_line or s.extra.get("model_description", s.model)
-    path = path_line or (f"{s.path_points} points, max residual {s.max_residual:.1e}, "
-                         f"max frame error {s.max_frame_error:.1e}")
+    residual = "none" if s.max_residual is None else f"{s.max_residual:.1e}"
+    frame = "none" if s.max_frame_error is None else f"{s.max_frame_error:.1e}"
+    path = path_line or f"{s.path_points} points, max residual {residual}, max frame error {frame}"
+    if s.peak_moment is None:
+        snap = _value(s, "peak_moment", ".4f")
+    else:
+        snap = (f"M_bar = {s.peak_moment:.4f} at theta = {s.theta_at_peak:.4f} rad "
+                f"({math.degrees(s.theta_at_peak):.1f} deg)")
+    energy = "none" if s.energy_at_pi is None else f"U_bar = {s.energy_at_pi:.5f}"
+    if s.loops is None:
+        shape = _value(s, "loops", "d")
+    else:
+        shape = (f"{s.loops} loop(s), straight sides: {_yes_no(s, 'straight_sides')}, "
+                 f"self-intersecting: {_yes_no(s, 'self_intersecting')}")
+    packing = ("none" if s.packing_ratio is None else f"{100.0 * s.packing_ratio:.2f} % of the deployed area")
     lines = [
         f"{title}: {s.description}",
         f"  status            {s.status} ({s.message})",
         f"  model             {model} (alpha = {s.alpha:.4f}, beta = {s.beta:.3f})",
         f"  path              {path}",
-        f"  snapping point    M_bar = {s.peak_moment:.4f} at theta = {s.theta_at_peak:.4f} rad "
-        f"({math.degrees(s.theta_at_peak):.1f} deg)",
-        f"  energy at pi      U_bar = {s.energy_at_pi:.5f} (force-free folded state: {s.energy_at_pi_force_free:.5f})",
+        f"  snapping point    {snap}",
+        f"  energy at pi      {energy} (force-free folded state: {s.energy_at_pi_force_free:.5f})",
         f"  zero crossings    {', '.join(f'{t:.4f}' for t in s.zero_crossings) or 'none'} rad",
         f"  stable states     {', '.join(f'{t:.4f}' for t in s.stable_states)} rad"
         f"{'  (bistable)' if s.bistable else ''}",
-        f"  energy barrier    {s.energy_barrier:.4f}" if math.isfinite(s.energy_barrier) else "  energy barrier    none",
+        f"  energy barrier    {_value(s, 'energy_barrier', '.4f')}",
         f"  classification    {s.state.value}",
-        f"  folded shape      {s.loops} loop(s), straight sides: {'yes' if s.straight_sides else 'no'}, "
-        f"self-intersecting: {'yes' if s.self_intersecting else 'no'}",
-        f"  packing ratio     {pct:.2f} % of the deployed area",
+        f"  folded shape      {shape}",
+        f"  packing ratio     {packing}",
     ]
     if s.admissible_curvature:
         lo, hi = s.admissible_curvature

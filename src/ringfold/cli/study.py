@@ -16,7 +16,8 @@ from pathlib import Path
 
 import click
 
-from .output import count_bar
+from .options import OUTPUT_FOLDER
+from .output import count_bar, prepare_output_folder
 
 __all__ = ["export", "study"]
 
@@ -79,7 +80,7 @@ def _export_run(run, out: Path, frames: int) -> list[Path]:
 @click.argument("name", required=False, type=click.Choice(_names()))
 @click.option("--spec", "spec_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="Your own study: a TOML or YAML list of rings (see README).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
               help="Output folder (default ringfold-out/studies/NAME; for 'all' the parent of the studies' folders).")
 @click.option("--workers", type=int, default=None, help="Worker processes (default 2).")
 @click.option("--nodes", "nodes_per_layer", type=int, default=None,
@@ -104,15 +105,18 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
     from ..report import write_index, write_reports
     from ..studies import (BUILTIN_STUDIES, DEFAULT_WORKERS, JobSource, StudySpecError, builtin_study, load_study_spec,
                            run_studies)
+    from ..studies.runner import CacheLocked
+    from ..studies.study import MAX_NODES_PER_LAYER
 
     if (name is None) == (spec_file is None):
         raise click.UsageError("give a study NAME or --spec FILE (one of them); NAME is one of "
                                f"{', '.join(_names())}")
     workers = DEFAULT_WORKERS if workers is None else workers
-    if workers < 1:
-        raise click.UsageError(f"--workers {workers} is not allowed: it must be an integer >= 1")
-    if nodes_per_layer is not None and nodes_per_layer < 12:
-        raise click.UsageError(f"--nodes {nodes_per_layer} is not allowed: it must be an integer >= 12")
+    if not 1 <= workers <= 64:
+        raise click.UsageError(f"--workers {workers} is not allowed: it must be an integer in [1, 64]")
+    if nodes_per_layer is not None and not 12 <= nodes_per_layer <= MAX_NODES_PER_LAYER:
+        raise click.UsageError(f"--nodes {nodes_per_layer} is not allowed: it must be an integer in "
+                               f"[12, {MAX_NODES_PER_LAYER}]")
     try:
         if spec_file is not None:
             studies = [load_study_spec(spec_file)]
@@ -138,6 +142,8 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
     else:
         root = None
         outs = [out_dir or _DEFAULT_ROOT / studies[0].name]
+    for out in {*outs, *([root] if root is not None else [])}:
+        prepare_output_folder(out)
     show = not quiet
     pairs = list(zip(studies, outs))
     start = time.perf_counter()
@@ -154,12 +160,23 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
     except KeyboardInterrupt:
         click.echo("\ninterrupted: finished folds are cached; run the same command again to resume", err=True)
         sys.exit(130)
+    except CacheLocked as exc:
+        raise click.ClickException(str(exc)) from None
+    for run in runs:
+        for o in run.outcomes:
+            if o.note:
+                click.echo(f"note: {o.job.label}: {o.note}", err=True)
     fold_wall = time.perf_counter() - start
     render_start = time.perf_counter()
     n_tasks = sum(len(s.cases) for s in studies) * (0 if no_animations else 1) + len(studies)
-    with _bar(show, n_tasks, "reports") as bar:
-        reports = write_reports(list(zip(runs, outs)), workers=workers, animations=not no_animations,
-                                interactive=not no_interactive, progress=lambda k, n, what: bar.update(1, what))
+    try:
+        with _bar(show, n_tasks, "reports") as bar:
+            reports = write_reports(list(zip(runs, outs)), workers=workers, animations=not no_animations,
+                                    interactive=not no_interactive, progress=lambda k, n, what: bar.update(1, what))
+    except KeyboardInterrupt:
+        click.echo("\ninterrupted while writing the reports: the folds are cached; run the same command again",
+                   err=True)
+        sys.exit(130)
     exported = {}
     if export_data:
         for run, out in zip(runs, outs):
@@ -190,7 +207,7 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
 
 @click.command()
 @click.argument("sources", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("ringfold-out/export"),
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-out/export"),
               help="Output folder.")
 @click.option("--format", "fmt", type=click.Choice(["netcdf", "vtk", "both"]), default="both",
               help="NetCDF (xarray, the whole path) and/or VTK polylines (ParaView).")
@@ -199,34 +216,47 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
 def export(sources, out_dir, fmt, frames):
     """Export stored folds as NetCDF (path, centreline, frames, moment, energy) and VTK polylines.
 
-    SOURCES are result files (a study's OUT/cache/*.pkl) or study output folders (every
-    fold in their cache/). Example: ringfold export ringfold-out/studies/hexagon
+    SOURCES are stored folds (a study's OUT/cache/*.fold.npz) or study output folders
+    (every fold in their cache/). Files that are not stored folds (pickles of older
+    versions included) are not read: they are reported and skipped.
+    Example: ringfold export ringfold-out/studies/hexagon
     """
     from ..analysis import frame_indices
+    from ..archive import SUFFIX, ArchiveError
     from ..export import write_netcdf, write_vtk
     from ..io import load_result
 
     if frames < 0 or frames == 1:
         raise click.UsageError(f"--frames {frames} is not allowed: use 0 (every point) or an integer >= 2")
+    prepare_output_folder(out_dir)
     files = []
     for src in sources:
         if src.is_dir():
-            found = sorted((src / "cache").glob("*.pkl")) if (src / "cache").is_dir() else sorted(src.glob("*.pkl"))
+            folder = src / "cache" if (src / "cache").is_dir() else src
+            found = sorted(folder.glob(f"*{SUFFIX}"))
+            ignored = sorted(p for p in folder.iterdir() if p.is_file() and not p.name.endswith(SUFFIX)
+                             and not p.name.startswith("."))
+            for path in ignored:
+                click.echo(f"skipped {path}: not a stored fold ({SUFFIX}); pickles are never read", err=True)
             if not found:
-                raise click.UsageError(f"{src} holds no stored folds (no cache/*.pkl)")
+                raise click.UsageError(f"{src} holds no stored folds (no {folder.name}/*{SUFFIX})")
             files += found
         else:
             files.append(src)
-    used = set()
+    used, bad = set(), 0
     for path in files:
         try:
             result = load_result(path)
-        except Exception as exc:  # noqa: BLE001 - any unreadable file is a usage error here
-            raise click.UsageError(f"{path} is not a stored fold: {exc}") from None
+        except ArchiveError as exc:
+            if len(files) == 1:
+                raise click.UsageError(f"{path} is not a stored fold: {exc}") from None
+            click.echo(f"skipped {path}: {exc}", err=True)
+            bad += 1
+            continue
         slug = "".join(ch if ch.isalnum() or ch in "+-." else "_" for ch in result.ring.description)
         stem = f"{slug}-{result.model.value}"
         if stem in used:
-            stem = f"{stem}-{path.stem}"
+            stem = f"{stem}-{path.name.removesuffix(SUFFIX)}"
         used.add(stem)
         written = []
         if fmt in ("netcdf", "both"):
@@ -235,3 +265,5 @@ def export(sources, out_dir, fmt, frames):
             indices = frame_indices(result, frames) if frames else None
             written.append(write_vtk(result, out_dir / stem, indices=indices, stem="fold"))
         click.echo(f"{result.ring.description} ({result.model.value}): {', '.join(str(w) for w in written)}")
+    if bad:
+        sys.exit(1)

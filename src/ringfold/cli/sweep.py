@@ -16,7 +16,8 @@ from pathlib import Path
 
 import click
 
-from .output import count_bar
+from .options import OUTPUT_FILE
+from .output import count_bar, prepare_output_file
 
 __all__ = ["design_map", "inverse", "sweep"]
 
@@ -93,19 +94,19 @@ def _counts(ds) -> dict:
 @_axis_options
 @click.option("--space", "space_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="The design space from a .json or .toml file (see ringfold.sweep.space_from_dict).")
-@click.option("--random", "random_samples", type=click.IntRange(min=1), default=None,
+@click.option("--random", "random_samples", type=click.IntRange(1, 1_000_000), default=None,
               help="Draw this many random designs (LOW:HIGH options are uniform intervals) instead of a grid.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random sample.")
-@click.option("--out", "store", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--out", "store", type=OUTPUT_FILE,
               default=Path("ringfold-out/sweep.nc"), show_default=True,
               help="NetCDF store; finished designs are journaled in STORE.parts/ (resume by running again).")
 @click.option("--scheduler", default=None, help="Address of a running Dask scheduler (tcp://host:port).")
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
+@click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True,
               help="Worker processes of the local Dask cluster (ignored with --scheduler).")
 @click.option("--serial", is_flag=True, help="No Dask: fold the designs one after the other in this process.")
 @click.option("--summary", type=click.Choice(["fast", "full"]), default=None,
               help="fast: packing ratio from the node outline (default); full: ringfold.analysis.summarize.")
-@click.option("--nodes", type=click.IntRange(min=12), default=None,
+@click.option("--nodes", type=click.IntRange(12, 2000), default=None,
               help="Full-ring model nodes per layer (default 120).")
 @click.option("--map/--no-map", "draw_map", default=True, show_default=True,
               help="Write the design map next to the store (STORE-map.png).")
@@ -117,12 +118,20 @@ def sweep(sides, layers, curvature, corner_ratio, aspect, nu, model, space_file,
 
     Example: ringfold sweep --polygon 6 --curvature admissible:50 --out ringfold-out/hexagon.nc
     """
-    from ..sweep.runner import Backend, run_sweep
+    from ..sweep.runner import Backend, StoreLocked, run_sweep
 
     axes = dict(sides=sides, layers=layers, curvature=curvature, corner_ratio=corner_ratio, aspect=aspect, nu=nu,
                 model=model)
     if serial and scheduler:
         raise click.UsageError("choose one of --serial and --scheduler")
+    if scheduler is not None:
+        from ..sweep.backend import check_address
+
+        try:
+            scheduler = check_address(scheduler)
+        except ValueError as exc:
+            raise click.UsageError(f"--scheduler: {exc}") from None
+    prepare_output_file(store)
     try:
         space, settings = _space_and_settings(space_file, random_samples, seed, axes, summary, nodes)
         designs = space.designs(settings)
@@ -152,9 +161,15 @@ def sweep(sides, layers, curvature, corner_ratio, aspect, nu, model, space_file,
         click.echo(f"\ninterrupted: finished designs are journaled in {store}.parts/; run the same command "
                    "again to resume", err=True)
         sys.exit(130)
+    except StoreLocked as exc:
+        raise click.ClickException(str(exc)) from None
+    except RuntimeError as exc:  # the cluster could not be reached
+        raise click.ClickException(str(exc)) from None
     finally:
         if bar[0] is not None:
             bar[0].__exit__(None, None, None)
+    for path, reason in outcome.rejected:
+        click.echo(f"note: journal part {path} was not usable ({reason}); its design was folded again", err=True)
     ds = outcome.dataset
     map_path = None
     if draw_map:
@@ -188,7 +203,7 @@ def sweep(sides, layers, curvature, corner_ratio, aspect, nu, model, space_file,
               help="Fix a parameter that also varies (repeatable).")
 @click.option("--quantity", "quantities", multiple=True,
               help="Stored quantity to map (repeatable; default packing_ratio, peak_moment, state).")
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+@click.option("--out", "out", type=OUTPUT_FILE, default=None,
               help="Figure file (default STORE-map.png).")
 def design_map(store, x, y, select, quantities, out):
     """Draw the design map of a stored sweep (heat maps over two parameters, curves over one)."""
@@ -202,27 +217,34 @@ def design_map(store, x, y, select, quantities, out):
         k, v = item.split("=", 1)
         chosen[k.strip()] = v.strip()
     out = out or store.with_name(store.stem + "-map.png")
+    prepare_output_file(out)
     try:
-        path = save_design_map(load_store(store), out, x, y, quantities=quantities or
-                               ("packing_ratio", "peak_moment", "state"), select=chosen)
-    except ValueError as exc:
+        ds = load_store(store)
+    except (OSError, ValueError) as exc:
+        raise click.UsageError(f"{store} is not a sweep store (a NetCDF file written by ringfold sweep): "
+                               f"{type(exc).__name__}") from None
+    try:
+        path = save_design_map(ds, out, x, y, quantities=quantities or ("packing_ratio", "peak_moment", "state"),
+                               select=chosen)
+    except (ValueError, KeyError) as exc:
         raise click.UsageError(str(exc)) from None
     click.echo(f"map: {path}")
 
 
 @click.command()
 @click.option("--polygon", "sides", type=int, default=6, show_default=True, help="Polygon n.")
-@click.option("--layers", type=click.IntRange(min=1), default=1, show_default=True, help="Layers (2: double-layer).")
+@click.option("--layers", type=click.IntRange(1, 2), default=1, show_default=True, help="Layers (2: double-layer).")
 @click.option("--model", type=click.Choice(["rod", "der"]), default=None,
               help="Default: rod where it applies (even n, one layer), der otherwise.")
 @click.option("--corner-ratio", type=float, default=0.025, show_default=True, help="rc / R0.")
 @click.option("--aspect", type=float, default=4.0, show_default=True, help="h / t.")
 @click.option("--nu", type=float, default=0.3, show_default=True, help="Poisson's ratio.")
 @click.option("--size", type=click.Choice(["source", "length", "circumradius"]), default="source", show_default=True)
-@click.option("--scan", type=click.IntRange(min=3), default=9, show_default=True, help="Points of the coarse scans.")
+@click.option("--scan", type=click.IntRange(3, 200), default=9, show_default=True, help="Points of the coarse scans.")
 @click.option("--start", type=click.Choice(["scan", "prediction"]), default="scan", show_default=True,
               help="Bracket the straight-line root from a scan, or from the force-free prediction (fewer folds).")
-@click.option("--nodes", type=click.IntRange(min=12), default=None, help="Full-ring model nodes per layer (default 120).")
+@click.option("--nodes", type=click.IntRange(12, 2000), default=None,
+              help="Full-ring model nodes per layer (default 120).")
 @click.option("--no-packing", is_flag=True, help="Only the straight-line search.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON on stdout.")
 def inverse(sides, layers, model, corner_ratio, aspect, nu, size, scan, start, nodes, no_packing, as_json):

@@ -58,6 +58,7 @@ import numpy as np
 from ..geometry import Ring, SegmentKind
 from ..results import Loading
 from ..section import Material, Section
+from ..files import write_text_atomic
 from ..units import DENSITY_T_PER_MM3, MM, MPA_PER_PA
 from .options import FEOptions, ModelPart
 
@@ -238,9 +239,7 @@ class Deck:
         path = Path(path)
         if path.suffix != ".inp":
             path = path.with_name(path.name + ".inp")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.text)
-        return path
+        return write_text_atomic(path, self.text)
 
 
 def _g(x: float) -> str:

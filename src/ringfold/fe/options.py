@@ -11,6 +11,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from ..limits import refuse_enum_value
+
 __all__ = ["CORNER_TURNING", "MIN_CORNER_ELEMENTS", "FEOptions", "ModelPart", "TorsionCalibration"]
 
 #: Default corner meshing: one element per this tangent turning (rad), ...
@@ -21,6 +23,8 @@ MIN_CORNER_ELEMENTS = 6
 
 class ModelPart(enum.Enum):
     """Which part of the ring the deck models (see the module docstring)."""
+
+    _missing_ = classmethod(refuse_enum_value)
 
     HALF = "half"        # B -> S -> A, one mirror plane (through A and B)
     QUARTER = "quarter"  # S -> A, two mirror planes
@@ -43,6 +47,8 @@ class TorsionCalibration(enum.Enum):
     gives ``G_eff J_fe = G J`` (``E`` unchanged, so ``EI1`` and ``EI2`` stay exact);
     ``NONE`` writes the true Poisson ratio.
     """
+
+    _missing_ = classmethod(refuse_enum_value)
 
     TWIST_TEST = "twist-test"
     NONE = "none"

@@ -26,7 +26,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Patch
 
-from .style import new_figure
+from .style import new_figure, save_figure
 
 __all__ = ["STATE_COLOURS", "design_map", "save_design_map"]
 
@@ -305,9 +305,6 @@ def save_design_map(ds, path: str | Path, x: str | None = None, y: str | None = 
                     quantities: Sequence[str] = ("packing_ratio", "peak_moment", "state"),
                     select: Mapping | None = None, dpi: int = 150) -> Path:
     """Draw :func:`design_map` and write it to ``path`` (format from the suffix)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig = design_map(ds, x, y, quantities=quantities, select=select)
-    fig.savefig(path, dpi=dpi)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 

@@ -40,8 +40,8 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from .. import analysis
 from ..results import FoldResult
 from .style import (DEPLOYED_COLOUR, E1_LABEL, E2_LABEL, E3_LABEL, ENERGY_LABEL, GUIDE_COLOUR, ISOMETRIC_AZIMUTH,
-                    ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, SAVE_DPI, angle_axis, axes_or_new,
-                    closed_centreline, find_artists, new_figure, require_path)
+                    ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, angle_axis, axes_or_new,
+                    closed_centreline, find_artists, new_figure, require_path, save_figure)
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -357,9 +357,5 @@ def save_figures(result: FoldResult, folder) -> dict[str, Path]:
     makers = {"moment": plot_moment, "energy": plot_energy, "shapes": plot_shapes, "snapshots": plot_snapshots}
     paths = {}
     for name, make in makers.items():
-        fig = make(result)
-        path = folder / f"{name}.png"
-        fig.savefig(path, dpi=SAVE_DPI)
-        fig.clear()  # bare figures are not in pyplot's registry: clearing releases them
-        paths[name] = path
+        paths[name] = save_figure(make(result), folder / f"{name}.png")
     return paths

@@ -35,6 +35,7 @@ from matplotlib import animation
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from .. import analysis, shape
+from ..files import atomic_path
 from ..results import FoldResult, Model
 from .fold import plot_snapshots
 from .style import (DEPLOYED_COLOUR, E3_LABEL, ENERGY_LABEL, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, MODEL_LABELS,
@@ -471,7 +472,8 @@ class _BlittingGifWriter(animation.AbstractMovieWriter):
 
     def finish(self):
         first, *rest = self._images
-        first.save(self.outfile, save_all=True, append_images=rest, duration=int(1000 / self.fps), loop=0)
+        first.save(self.outfile, format="GIF", save_all=True, append_images=rest, duration=int(1000 / self.fps),
+                   loop=0)
 
 
 def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps: int = 10, dpi: int = 90,
@@ -543,9 +545,8 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     if suffix == ".gif":
         writer = _BlittingGifWriter(fps, [ring_line, ab, marker, label])
     else:
-        writer = animation.FFMpegWriter(fps=fps)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with writer.saving(fig, str(path), dpi=dpi):
+        writer = animation.FFMpegWriter(fps=fps, extra_args=["-f", "mp4"])  # the temporary file has no .mp4
+    with atomic_path(path) as tmp, writer.saving(fig, str(tmp), dpi=dpi):
         for i in indices:
             q = np.vstack([pts[i], pts[i][:1]])
             ring_line.set_data_3d(q[:, 0], q[:, 1], q[:, 2])

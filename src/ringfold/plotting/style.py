@@ -42,6 +42,7 @@ __all__ = [
     "find_artists",
     "new_figure",
     "require_path",
+    "save_figure",
 ]
 
 THETA_LABEL = r"bending angle $\theta$ (rad)"
@@ -121,6 +122,19 @@ def angle_axis(ax: Axes, right: float) -> None:
     keep = k * math.pi / 4 <= right * (1 + 1e-9)
     ax.set_xticks(k[keep] * math.pi / 4, [_ANGLE_TICK_LABELS[i] for i in k[keep]])
     ax.set_xlabel(THETA_LABEL)
+
+
+def save_figure(fig: Figure, path, dpi: int = SAVE_DPI):
+    """Write ``fig`` to ``path`` atomically (format from the suffix) and release it."""
+    from pathlib import Path
+
+    from ..files import atomic_path
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    fig.clear()  # bare figures are not in pyplot's registry: clearing releases them
+    return path
 
 
 def closed_centreline(result: FoldResult, index: int) -> np.ndarray:

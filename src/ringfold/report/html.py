@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .._version import __version__
+from ..files import write_text_atomic
 from ..io import summary_to_json
 from ..studies import JobSource, Study, StudyRun
 from .render import ANIMATION_FRAMES, render_tasks, run_render_tasks
@@ -114,8 +115,8 @@ def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: boo
     md_path = write_table_markdown(run, out / "table.md", rows)
     summaries_path = out / "summaries.json"
     # one JSON document per fold, as `ringfold fold --json` prints it (NaN -> null)
-    summaries_path.write_text("[\n" + ",\n".join(summary_to_json(s, case=case, model_used=model.value)
-                                                 for (case, model), s in summaries.items()) + "\n]\n")
+    write_text_atomic(summaries_path, "[\n" + ",\n".join(summary_to_json(s, case=case, model_used=model.value)
+                                                         for (case, model), s in summaries.items()) + "\n]\n")
     study = run.study
     figures = {k: v for k, v in files.items() if not k.startswith("animation:")}
     animations = {k.split(":", 1)[1]: v for k, v in files.items() if k.startswith("animation:")}
@@ -188,7 +189,7 @@ def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: boo
         parts.append(f"<script>{VIEW_SCRIPT}</script>")
     parts += ["</body>", "</html>"]
     html_path = out / "report.html"
-    html_path.write_text("\n".join(parts), encoding="utf-8")
+    write_text_atomic(html_path, "\n".join(parts))
     return ReportFiles(html_path, csv_path, md_path, summaries_path, figures, animations, tuple(rows))
 
 
@@ -246,5 +247,4 @@ def write_index(reports: Sequence[tuple[Study, ReportFiles]], out: str | Path) -
     page = ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ringfold studies</title>"
             f"<style>{_CSS}</style></head><body><h1>ringfold studies</h1><ul>{''.join(items)}</ul></body></html>\n")
     path = out / "index.html"
-    path.write_text(page, encoding="utf-8")
-    return path
+    return write_text_atomic(path, page)

@@ -11,16 +11,16 @@ from __future__ import annotations
 
 import concurrent.futures
 import enum
-import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..io import load_result
 from ..plotting import study as sp
-from ..plotting.style import MODEL_LABELS, SAVE_DPI
+from ..plotting.style import MODEL_LABELS, save_figure
 from ..results import Model
 from ..studies import JobSource, StudyRun
+from ..workers import process_pool, stop_pool
 
 __all__ = ["ANIMATION_FRAMES", "RenderKind", "render_tasks", "run_render_tasks"]
 
@@ -73,11 +73,7 @@ def _render(task: _RenderTask) -> dict[str, Path]:
         folder.mkdir(parents=True, exist_ok=True)
         files = {}
         for name, make in _figure_makers().items():
-            fig = make(run)
-            path = folder / f"{name}.png"
-            fig.savefig(path, dpi=SAVE_DPI)
-            fig.clear()
-            files[name] = path
+            files[name] = save_figure(make(run), folder / f"{name}.png")
         return files
     result = run.result(task.case, task.model)
     case = run.study.case(task.case)
@@ -121,9 +117,13 @@ def run_render_tasks(tasks: list[_RenderTask], workers: int, progress: Callable[
         return files
     # longest first: figure sets, then animations of the biggest folds
     order = sorted(tasks, key=lambda t: (t.kind is not RenderKind.FIGURES,))
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, total), mp_context=context) as pool:
+    pool = process_pool(min(workers, total))
+    try:
         futures = {pool.submit(_render, replace(t, run=_stripped(t.run))): t for t in order}
         for k, future in enumerate(concurrent.futures.as_completed(futures), 1):
             done(k, futures[future], future.result())
+    except BaseException:
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
     return files

@@ -9,6 +9,7 @@ builds the rows (:func:`study_table`, raw values by column key), writes them as 
 from __future__ import annotations
 
 import csv
+import io
 import dataclasses
 import enum
 import math
@@ -19,6 +20,7 @@ import numpy as np
 
 from .. import analysis
 from ..analysis import FoldSummary
+from ..files import write_text_atomic
 from ..fold import MODELS
 from ..plotting.style import MODEL_LABELS
 from ..results import FoldResult, Model
@@ -176,15 +178,14 @@ def study_table(run: StudyRun, summaries: dict | None = None) -> list[dict]:
 
 def write_table_csv(run: StudyRun, path: str | Path, rows: list[dict] | None = None) -> Path:
     """The study table as CSV (header: column keys; full precision)."""
-    path = Path(path)
     rows = study_table(run) if rows is None else rows
     cols = table_columns(run.study)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow([c.key for c in cols])
-        for row in rows:
-            w.writerow([c.csv(row.get(c.key)) for c in cols])
-    return path
+    buffer = io.StringIO()
+    w = csv.writer(buffer)
+    w.writerow([c.key for c in cols])
+    for row in rows:
+        w.writerow([c.csv(row.get(c.key)) for c in cols])
+    return write_text_atomic(path, buffer.getvalue())
 
 
 def table_markdown(run: StudyRun, rows: list[dict] | None = None) -> str:
@@ -207,8 +208,7 @@ def write_table_markdown(run: StudyRun, path: str | Path, rows: list[dict] | Non
     text += table_markdown(run, rows)
     if run.study.all_notes:
         text += "\n" + "\n".join(f"- {n}" for n in run.study.all_notes) + "\n"
-    path.write_text(text)
-    return path
+    return write_text_atomic(path, text)
 
 
 def _option_text(value) -> str:

@@ -10,6 +10,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from ..limits import refuse_enum_value
+
 __all__ = ["RodOptions", "SymmetricEnd"]
 
 
@@ -22,6 +24,8 @@ class SymmetricEnd(enum.Enum):
     ``LITERAL`` imposes the conditions as written in SPEC 3 (``N2 = 0`` at ``S``,
     ``N1 = N2 = 0`` at ``A``).
     """
+
+    _missing_ = classmethod(refuse_enum_value)
 
     FORCE_FREE = "force_free"
     LITERAL = "literal"

@@ -10,14 +10,18 @@ reads the mapping from a ``.toml``, ``.yaml`` or ``.yml`` file. Rings are built 
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Mapping
 from pathlib import Path
+
+import yaml
 
 from ..fold import applicable_models
 from ..geometry import SizeConvention
 from ..results import Loading, Model
 from ..section import Material, Section
 from ..specs import RingFamily, build_ring
+from ..limits import check_count, read_input_text, short_repr, short_text
 from ..units import GPA, MM
 from .catalog import clamp_to_admissible
 from .study import DEFAULT_NODES_PER_LAYER, Study, StudyCase, StudySpecError
@@ -41,7 +45,8 @@ def _check_keys(where: str, data: Mapping, allowed: set[str]) -> None:
 def _number(where: str, value, *, positive: bool = True) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or (positive and value <= 0):
-        raise StudySpecError(f"{where} = {value!r} is not allowed: it must be a {'positive ' if positive else ''}number")
+        raise StudySpecError(f"{where} = {short_repr(value)} is not allowed: it must be a "
+                             f"{'positive ' if positive else ''}number")
     return float(value)
 
 
@@ -53,7 +58,7 @@ def _models(where: str, value, default: tuple[Model, ...] | None) -> tuple[Model
     try:
         return tuple(Model(v) for v in value)
     except (ValueError, TypeError):
-        raise StudySpecError(f"{where}: models {value!r} are not allowed; allowed: 'rod', 'der'") from None
+        raise StudySpecError(f"{where}: models {short_repr(value)} are not allowed; allowed: 'rod', 'der'") from None
 
 
 def _ring_entries(k: int, entry: Mapping, base: Path | None, section: Section, clamp: bool):
@@ -67,9 +72,11 @@ def _ring_entries(k: int, entry: Mapping, base: Path | None, section: Section, c
     R0 = _number(f"{where}.R0", entry.get("R0", 200.0)) * MM
     layers = entry.get("layers", 1)
     if isinstance(layers, bool) or not isinstance(layers, int) or layers < 1:
-        raise StudySpecError(f"{where}.layers = {layers!r} is not allowed: it must be an integer >= 1")
+        raise StudySpecError(f"{where}.layers = {short_repr(layers)} is not allowed: it must be an integer >= 1")
     offset = _number(f"{where}.layer_offset", entry.get("layer_offset", section.height / MM)) * MM
     label = entry.get("label")
+    if label is not None and not isinstance(label, str):
+        raise StudySpecError(f"{where}.label = {short_repr(label)} is not allowed: it must be a string")
     family = RingFamily(kind)
     try:
         if family is RingFamily.POLYGON:
@@ -141,12 +148,12 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
         label = "my ring"                # optional
 
     ``chain`` is a path (relative to ``base``) to a JSON ring file in the format of
-    :meth:`ringfold.geometry.ArcChainRing.from_dict`, or that mapping inline.
+    :mod:`ringfold.ring_file`, or that mapping inline.
     """
     _check_keys("study", data, _TOP_KEYS)
     name = data.get("name", default_name)
     if not isinstance(name, str):
-        raise StudySpecError(f"name = {name!r} is not allowed: it must be a string")
+        raise StudySpecError(f"name = {short_repr(name)} is not allowed: it must be a string")
     sec = data.get("section", {})
     _check_keys("section", sec, {"thickness", "height"})
     mat = data.get("material", {})
@@ -164,7 +171,7 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
     top_models = _models("study", data.get("models"), None)
     clamp = data.get("clamp_curvatures", False)
     if not isinstance(clamp, bool):
-        raise StudySpecError(f"clamp_curvatures = {clamp!r} is not allowed: it must be true or false")
+        raise StudySpecError(f"clamp_curvatures = {short_repr(clamp)} is not allowed: it must be true or false")
     rings = data.get("rings")
     if not isinstance(rings, list) or not rings:
         raise StudySpecError("the study needs a non-empty list of rings ([[rings]] tables in TOML, "
@@ -174,7 +181,7 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
     if isinstance(notes, str):
         notes = [notes]
     if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
-        raise StudySpecError(f"notes = {notes!r} is not allowed: give a string or a list of strings")
+        raise StudySpecError(f"notes = {short_repr(notes)} is not allowed: give a string or a list of strings")
     cases = []
     for k, entry in enumerate(rings):
         entry_models = _models(f"rings[{k}]", entry.get("models") if isinstance(entry, Mapping) else None, top_models)
@@ -183,36 +190,57 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
             if models is None:
                 models = applicable_models(ring)
             cases.append(StudyCase(label, ring, models, listed, note))
-    nodes = data.get("nodes_per_layer", DEFAULT_NODES_PER_LAYER)
-    return Study(name, str(data.get("title", name)), tuple(cases), section=section, material=material,
+    try:
+        nodes = check_count("nodes_per_layer", data.get("nodes_per_layer", DEFAULT_NODES_PER_LAYER), 12, 2000)
+    except ValueError as exc:
+        raise StudySpecError(str(exc)) from None
+    title = data.get("title", name)
+    if not isinstance(title, str):
+        raise StudySpecError(f"title = {short_repr(title)} is not allowed: it must be a string")
+    return Study(name, title, tuple(cases), section=section, material=material,
                  loading=loading, nodes_per_layer=nodes, notes=tuple(str(n) for n in notes))
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """YAML's safe loader without anchors and aliases: a study file needs none, and alias
+    chains expand exponentially (a "billion laughs" file exhausts memory)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise StudySpecError(f"YAML aliases are not allowed in study files (line {event.start_mark.line + 1})")
+        node = super().compose_node(parent, index)
+        if getattr(node, "anchor", None):
+            raise StudySpecError("YAML anchors are not allowed in study files")
+        return node
 
 
 def load_study_spec(path: str | Path) -> Study:
     """Read a study from a TOML (``.toml``) or YAML (``.yaml``, ``.yml``) file.
 
-    See :func:`study_from_dict` for the format; the study's name defaults to the file's stem.
+    See :func:`study_from_dict` for the format; the study's name defaults to the file's
+    stem. Files over :data:`ringfold.limits.MAX_INPUT_BYTES`, not UTF-8, nested too deeply
+    or with YAML aliases are refused.
     """
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix not in (".toml", ".yaml", ".yml"):
+        raise StudySpecError(f"{path}: unknown study file type {short_repr(suffix)}; allowed: .toml, .yaml, .yml")
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise StudySpecError(f"cannot read the study file {path}: {exc.strerror}") from None
-    if suffix == ".toml":
-        import tomllib
-
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise StudySpecError(f"{path}: not valid TOML: {exc}") from None
-    elif suffix in (".yaml", ".yml"):
-        import yaml
-
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise StudySpecError(f"{path}: not valid YAML: {exc}") from None
-    else:
-        raise StudySpecError(f"{path}: unknown study file type {suffix!r}; allowed: .toml, .yaml, .yml")
+        text = read_input_text(path, "study file")
+    except ValueError as exc:
+        raise StudySpecError(str(exc)) from None
+    try:
+        if suffix == ".toml":
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as exc:
+                raise StudySpecError(f"{path}: not valid TOML: {exc}") from None
+        else:
+            try:
+                data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a safe loader without aliases
+            except yaml.YAMLError as exc:
+                raise StudySpecError(f"{path}: not valid YAML: {short_text(str(exc), 300)}") from None
+    except RecursionError:
+        raise StudySpecError(f"{path}: the file is nested too deeply to be a study file") from None
     return study_from_dict(data if data is not None else {}, base=path.parent, default_name=path.stem)

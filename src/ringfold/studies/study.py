@@ -19,9 +19,11 @@ from ..der.options import DEROptions
 from ..fold import ModelNotApplicable, check_applicable, fold
 from ..geometry import Ring
 from ..io import spec_key
+from ..limits import check_count, short_repr
 from ..results import FoldResult, Loading, Model
 from ..rod.options import RodOptions
 from ..section import Material, Section
+from ..specs import check_validity
 
 __all__ = ["DEFAULT_NODES_PER_LAYER", "DEFAULT_WORKERS", "FoldJob", "JobOutcome", "JobSource", "Study", "StudyCase",
            "StudyProgress", "StudyRun", "StudySpecError"]
@@ -38,6 +40,28 @@ DEFAULT_WORKERS = 2
 
 class StudySpecError(ValueError):
     """A study specification (name or file) that cannot be used; the message says why."""
+
+
+#: Longest study name or case label.
+MAX_NAME_LENGTH = 80
+
+#: Rings of one study at the most.
+MAX_CASES = 500
+
+#: Finest full-ring mesh of a study, nodes per layer.
+MAX_NODES_PER_LAYER = 2000
+
+
+def _check_name(what: str, name, *, path_safe: bool = True) -> None:
+    """A short, printable name (for study names, also a safe folder name)."""
+    if not isinstance(name, str) or not name.strip():
+        raise StudySpecError(f"{what} {short_repr(name)} is not allowed: give a non-empty text")
+    if len(name) > MAX_NAME_LENGTH or not name.isprintable():
+        raise StudySpecError(f"{what} {short_repr(name)} is not allowed: at most {MAX_NAME_LENGTH} printable "
+                             "characters")
+    if path_safe and (any(ch in name for ch in "/\\") or name in (".", "..") or name.startswith(".")):
+        raise StudySpecError(f"{what} {short_repr(name)} is not allowed: it names the output folder, so no slashes "
+                             "and no leading dot")
 
 
 @dataclass(frozen=True)
@@ -69,7 +93,12 @@ class StudyCase:
     reported: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        models = tuple(Model(m) for m in self.models)
+        _check_name("case label", self.label, path_safe=False)
+        try:
+            models = tuple(Model(m) for m in self.models)
+        except (ValueError, TypeError):
+            raise StudySpecError(f"case {self.label!r}: models {short_repr(self.models)} are not allowed; "
+                                 "allowed: rod, der") from None
         if not models:
             raise StudySpecError(f"case {self.label!r}: at least one model is needed")
         if len(set(models)) != len(models):
@@ -133,11 +162,13 @@ class Study:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if not self.name or any(ch in self.name for ch in "/\\") or self.name in (".", ".."):
-            raise StudySpecError(f"study name {self.name!r} is not allowed: use a non-empty name without slashes")
+        _check_name("study name", self.name)
         cases = tuple(self.cases)
         if not cases:
             raise StudySpecError(f"study {self.name!r} has no rings")
+        if len(cases) > MAX_CASES:
+            raise StudySpecError(f"study {self.name!r} has {len(cases)} rings; at most {MAX_CASES} (use a sweep for "
+                                 "design spaces)")
         labels = [c.label for c in cases]
         dupes = sorted({x for x in labels if labels.count(x) > 1})
         if dupes:
@@ -145,10 +176,16 @@ class Study:
         slugs = [c.slug for c in cases]
         if len(set(slugs)) != len(slugs):
             raise StudySpecError(f"study {self.name!r}: two cases map to the same file name ({slugs})")
-        if isinstance(self.nodes_per_layer, bool) or int(self.nodes_per_layer) < 12:
-            raise StudySpecError(f"nodes_per_layer {self.nodes_per_layer!r} is not allowed: it must be an integer >= 12")
+        try:
+            nodes = check_count("nodes_per_layer", self.nodes_per_layer, 12, MAX_NODES_PER_LAYER)
+            for case in cases:
+                check_validity(case.ring, self.section)
+        except ValueError as exc:
+            raise StudySpecError(f"study {short_repr(self.name)}: {exc}") from None
+        if not isinstance(self.title, str) or len(self.title) > 200:
+            raise StudySpecError(f"title {short_repr(self.title)} is not allowed: give a text of at most 200 characters")
         object.__setattr__(self, "cases", cases)
-        object.__setattr__(self, "nodes_per_layer", int(self.nodes_per_layer))
+        object.__setattr__(self, "nodes_per_layer", nodes)
         object.__setattr__(self, "notes", tuple(self.notes))
 
     @property
@@ -252,6 +289,7 @@ class JobOutcome:
     seconds: float           # wall time of the fold (0 for cached ones)
     cache_path: Path
     error: str = ""
+    note: str = ""           # e.g. a cache file that could not be used and was computed again
 
 
 @dataclass(frozen=True)

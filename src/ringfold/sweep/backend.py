@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import re
+import signal
+import threading
 from collections.abc import Callable, Iterator, Mapping
 
 from distributed import Client, LocalCluster, as_completed
@@ -27,10 +30,50 @@ from distributed import Client, LocalCluster, as_completed
 from .evaluate import evaluate_design
 from .space import Design, SweepSettings
 
-__all__ = ["cluster_client", "evaluate_on_cluster"]
+__all__ = ["ClusterUnavailable", "check_address", "cluster_client", "evaluate_on_cluster"]
 
 #: Seconds to wait for a scheduler to answer or for local workers to start.
-CONNECT_TIMEOUT = 60
+CONNECT_TIMEOUT = 15
+
+#: What a scheduler address looks like: ``tcp://host:port`` (or tls, ws, wss, ucx), or ``host:port``.
+ADDRESS = re.compile(r"^((tcp|tls|ws|wss|ucx)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):[0-9]{1,5}$")
+
+
+class ClusterUnavailable(RuntimeError):
+    """The Dask scheduler could not be reached (the message says where and why)."""
+
+
+def check_address(address: str) -> str:
+    """``address`` if it looks like a scheduler address, else a :class:`ValueError` saying what is allowed."""
+    if not isinstance(address, str) or not ADDRESS.match(address.strip()):
+        raise ValueError(f"scheduler address {str(address)[:80]!r} is not allowed: give tcp://HOST:PORT "
+                         "(the address a running 'dask scheduler' prints)")
+    return address.strip()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Start local workers with SIGINT ignored (they inherit it): Ctrl-C, which the terminal
+    sends to the whole process group, then reaches only this process, which stops them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def _quiet_on_interrupt() -> Iterator[None]:
+    """No Dask log noise while an interrupted run closes its cluster."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        for name in ("distributed", "tornado", "asyncio"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        raise
 
 
 @contextlib.contextmanager
@@ -51,16 +94,24 @@ def cluster_client(scheduler: "str | Client | None" = None, workers: int = 2) ->
         yield scheduler
         return
     if scheduler is not None:
-        with Client(str(scheduler), timeout=CONNECT_TIMEOUT) as client:
+        address = check_address(str(scheduler))
+        try:
+            client = Client(address, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise ClusterUnavailable(f"no Dask scheduler answered at {address} within {CONNECT_TIMEOUT} s "
+                                     f"({type(exc).__name__}); start one with 'dask scheduler' and workers with "
+                                     "'dask worker ADDRESS', or run without --scheduler") from None
+        with client:
             yield client
         return
     if int(workers) < 1:
         raise ValueError(f"workers {workers!r} is outside the allowed range (integers >= 1)")
     # every socket on the loopback interface; the scheduler's HTTP server (which also runs
     # without the dashboard) on a free port rather than 8787, which may be taken
-    with LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster, timeout=CONNECT_TIMEOUT) as client:
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    with _quiet_on_interrupt(), cluster, Client(cluster, timeout=CONNECT_TIMEOUT) as client:
         yield client
 
 

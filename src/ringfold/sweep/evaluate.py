@@ -37,7 +37,7 @@ from ..io import spec_key
 from ..results import Model
 from ..rod.options import RodOptions
 from ..section import Material, Section
-from ..specs import RingFamily, build_ring
+from ..specs import RingFamily, build_ring, check_validity
 from .space import Design, SummaryMode, SweepSettings
 
 __all__ = ["SUMMARY_REVISION", "design_key", "design_specs", "evaluate_design", "fast_summary"]
@@ -71,6 +71,7 @@ def design_specs(design: Design, settings: SweepSettings = SweepSettings()):
         check_applicable(ring, design.model)
     except ModelNotApplicable as exc:
         raise ValueError(exc.advice("use model 'der' (full ring)")) from None
+    check_validity(ring, section)
     if design.model is Model.ROD:
         options = RodOptions()
     else:

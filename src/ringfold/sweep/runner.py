@@ -5,8 +5,9 @@ in the journal, on a :class:`Backend` (a plain loop, a local Dask cluster or an 
 one: :mod:`ringfold.sweep.backend` is the only module that imports Dask), journals each
 finished record where the sweep runs, and consolidates everything into the store. A
 sweep that is killed loses at most the designs that were running; started again, it
-skips every design whose part exists. Two sweeps sharing a parts folder share finished
-designs (same key, same result); they must not run at the same time.
+skips every design whose part exists. A sweep holds the lock ``<store>.lock`` (a file
+lock) while it runs: a second sweep on the same store waits for it (``lock_timeout``) or
+is refused with a message, so two writers never interleave.
 """
 
 from __future__ import annotations
@@ -19,17 +20,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from filelock import FileLock, Timeout
+
 from .._version import __version__
-from ..io import json_ready, remove_stale_temporaries
+from ..files import remove_stale_temporaries
+from ..io import json_ready
+from ..limits import refuse_enum_value
 from .evaluate import design_key, evaluate_design
-from .space import Design, GridSpace, RandomSpace, SweepSettings
+from .space import MAX_DESIGNS, Design, GridSpace, RandomSpace, SweepSettings
 from .store import restore_record, build_dataset, parts_folder, read_parts, save_store, write_part
 
-__all__ = ["Backend", "SweepOutcome", "run_sweep"]
+__all__ = ["MAX_DESIGNS", "Backend", "StoreLocked", "SweepOutcome", "run_sweep"]
 
 
 class Backend(enum.Enum):
     """Where a sweep's designs are folded."""
+
+    _missing_ = classmethod(refuse_enum_value)
 
     LOCAL = "local"          # a LocalCluster of single-threaded worker processes started here
     SCHEDULER = "scheduler"  # an existing Dask cluster, by its scheduler address
@@ -50,6 +57,9 @@ class SweepOutcome:
         Designs folded by this run, and designs found finished in the journal.
     seconds
         Wall time of the evaluation phase (the backend's start-up included).
+    rejected
+        Journal parts that could not be used, as ``(path, reason)`` (their designs were
+        folded again).
     """
 
     dataset: Any
@@ -57,13 +67,18 @@ class SweepOutcome:
     computed: int
     reused: int
     seconds: float
+    rejected: tuple = ()
+
+
+class StoreLocked(RuntimeError):
+    """Another sweep is writing the same store (the message names the lock file)."""
 
 
 def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Path, *,
               settings: SweepSettings = SweepSettings(), backend: Backend | str = Backend.LOCAL,
               scheduler: str | None = None, workers: int = 2,
               progress: Callable[[int, int], None] | None = None,
-              on_start: Callable[[int, int], None] | None = None) -> SweepOutcome:
+              on_start: Callable[[int, int], None] | None = None, lock_timeout: float = 0.0) -> SweepOutcome:
     """Evaluate every design not yet journaled, then write the consolidated store.
 
     Parameters
@@ -82,18 +97,48 @@ def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Pa
         Called as ``progress(done, total)`` after each design of this run.
     on_start
         Called once as ``on_start(to_compute, reused)`` before evaluation starts.
+    lock_timeout
+        Seconds to wait for another sweep writing the same store to finish (its lock
+        ``<store>.lock``); then :class:`StoreLocked` is raised. 0: refuse at once.
+
+    Raises
+    ------
+    StoreLocked
+        When another sweep holds the store's lock.
     """
     try:
         backend = Backend(backend)
     except ValueError:
         raise ValueError(f"backend {backend!r} is not allowed; allowed: {[b.value for b in Backend]}") from None
     store = Path(store)
+    size = getattr(space, "size", None)
+    if size is not None and size > MAX_DESIGNS:
+        raise ValueError(f"the space has {size} designs; a sweep takes at most {MAX_DESIGNS}")
     designs = list(space.designs(settings)) if hasattr(space, "designs") else list(space)
+    if len(designs) > MAX_DESIGNS:
+        raise ValueError(f"{len(designs)} designs; a sweep takes at most {MAX_DESIGNS}")
     keys = [design_key(d, settings) for d in designs]
     folder = parts_folder(store)
     folder.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(str(store) + ".lock")
+    try:
+        lock.acquire(timeout=lock_timeout)
+    except Timeout:
+        raise StoreLocked(f"another sweep is writing {store} (its lock {store}.lock is held); wait for it to finish, "
+                          "or write to another store") from None
+    try:
+        return _run_locked(space, designs, keys, store, folder, settings, backend, scheduler, workers, progress,
+                           on_start)
+    finally:
+        lock.release()
+
+
+def _run_locked(space, designs, keys, store, folder, settings, backend, scheduler, workers, progress,
+                on_start) -> SweepOutcome:
     remove_stale_temporaries(folder)
-    done = read_parts(folder)
+    remove_stale_temporaries(store.parent)
+    rejected: list = []
+    done = read_parts(folder, rejected)
     todo: dict[str, Design] = {}
     for d, k in zip(designs, keys):
         if k not in done and k not in todo:
@@ -132,4 +177,4 @@ def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Pa
         attrs["varied"] = ",".join(space.varied)
     ds = build_dataset(designs, keys, records, attrs)
     save_store(ds, store)
-    return SweepOutcome(ds, store, len(todo), reused, seconds)
+    return SweepOutcome(ds, store, len(todo), reused, seconds, tuple(rejected))

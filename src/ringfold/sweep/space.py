@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 
 from ..geometry import SizeConvention, admissible_curvature_range
+from ..limits import check_count, check_in_range, parse_json, read_input_text, refuse_enum_value, short_repr
 from ..results import Model
 
-__all__ = ["DESIGN_PARAMETERS", "SWEEP_MODELS", "Design", "GridSpace", "RandomSpace", "SummaryMode", "SweepSettings",
+__all__ = ["DESIGN_PARAMETERS", "MAX_DESIGNS", "SWEEP_MODELS", "Design", "GridSpace", "RandomSpace", "SummaryMode", "SweepSettings",
            "parse_axis", "space_from_dict", "space_from_file"]
 
 #: The parameters a design space may vary (``curvature_fraction`` replaces ``curvature``:
@@ -35,6 +36,8 @@ DESIGN_PARAMETERS = ("sides", "layers", "curvature", "curvature_fraction", "corn
 
 class SummaryMode(enum.Enum):
     """Which summary a sweep stores (see :mod:`ringfold.sweep.evaluate`)."""
+
+    _missing_ = classmethod(refuse_enum_value)
 
     FAST = "fast"  # node-chord outline for the packing ratio
     FULL = "full"  # ringfold.analysis.summarize exactly
@@ -102,6 +105,9 @@ class SweepSettings:
             raise ValueError(f"unknown sweep settings {sorted(unknown)}; allowed: {sorted(known)}")
         return cls(**data)
 
+
+#: Designs in one sweep at the most (a space is listed before it runs).
+MAX_DESIGNS = 1_000_000
 
 #: The models a sweep can run (the finite-element model takes minutes per design).
 SWEEP_MODELS = (Model.ROD, Model.DER)
@@ -202,26 +208,32 @@ def parse_axis(text: str) -> dict | list:
 def _axis_values(name: str, spec) -> tuple:
     if isinstance(spec, Mapping):
         if set(spec) == {"linspace"}:
-            start, stop, count = spec["linspace"]
-            if int(count) < 1:
-                raise ValueError(f"axis {name}: linspace count must be >= 1, got {count}")
+            try:
+                start, stop, count = spec["linspace"]
+            except (TypeError, ValueError):
+                raise ValueError(f"axis {name}: linspace takes [start, stop, count], got {short_repr(spec['linspace'])}") \
+                    from None
+            count = check_count(f"axis {name}: linspace count", count, 1, MAX_DESIGNS)
+            start = check_in_range(f"axis {name}: start", start, -math.inf, math.inf)
+            stop = check_in_range(f"axis {name}: stop", stop, -math.inf, math.inf)
             return tuple(float(v) for v in np.linspace(float(start), float(stop), int(count)))
         if set(spec) == {"admissible"}:
             raise ValueError(f"axis {name}: 'admissible' applies to the curvature axis only")
         raise ValueError(f"axis {name}: expected a list, {{'linspace': [start, stop, count]}} or "
-                         f"{{'admissible': count}}, got {spec!r}")
+                         f"{{'admissible': count}}, got {short_repr(spec)}")
     if isinstance(spec, (str, bytes)) or not isinstance(spec, Iterable):
         spec = [spec]
     values = tuple(spec)
     if not values:
         raise ValueError(f"axis {name} has no values")
+    if len(values) > MAX_DESIGNS:
+        raise ValueError(f"axis {name} has {len(values)} values; at most {MAX_DESIGNS}")
     return values
 
 
 def _interior_fractions(count: int) -> tuple[float, ...]:
     """``count`` points strictly inside [0, 1], evenly spaced (the cusps are excluded)."""
-    if int(count) < 1:
-        raise ValueError(f"admissible count must be >= 1, got {count}")
+    count = check_count("admissible count", count, 1, MAX_DESIGNS)
     return tuple(float(v) for v in np.linspace(0.0, 1.0, int(count) + 2)[1:-1])
 
 
@@ -265,6 +277,9 @@ class GridSpace:
     fixed: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        for what, value in (("grid", self.axes), ("fixed", self.fixed)):
+            if not isinstance(value, Mapping):
+                raise ValueError(f"the {what} of a sweep must be a mapping of parameter names, got {short_repr(value)}")
         axes = {}
         for name, spec in dict(self.axes).items():
             if name == "curvature" and isinstance(spec, Mapping) and set(spec) == {"admissible"}:
@@ -275,6 +290,9 @@ class GridSpace:
         both = set(axes) & set(self.fixed)
         if both:
             raise ValueError(f"parameters {sorted(both)} are both varied and fixed")
+        size = math.prod(len(v) for v in axes.values())
+        if size > MAX_DESIGNS:
+            raise ValueError(f"the grid has {size} designs; a sweep takes at most {MAX_DESIGNS}")
         object.__setattr__(self, "axes", axes)
         object.__setattr__(self, "fixed", dict(self.fixed))
 
@@ -285,6 +303,11 @@ class GridSpace:
     def varied(self) -> tuple[str, ...]:
         """Names of the axes with more than one value."""
         return tuple(k for k, v in self.axes.items() if len(v) > 1)
+
+    @property
+    def size(self) -> int:
+        """Number of designs (the product of the axes' lengths)."""
+        return math.prod(len(v) for v in self.axes.values())
 
     def designs(self, settings: SweepSettings = SweepSettings()) -> list[Design]:
         names = list(self.axes)
@@ -322,10 +345,8 @@ class RandomSpace:
     fixed: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if isinstance(self.samples, bool) or int(self.samples) < 1:
-            raise ValueError(f"samples must be an integer >= 1, got {self.samples!r}")
-        object.__setattr__(self, "samples", int(self.samples))
-        object.__setattr__(self, "seed", int(self.seed))
+        object.__setattr__(self, "samples", check_count("samples", self.samples, 1, MAX_DESIGNS))
+        object.__setattr__(self, "seed", check_count("seed", self.seed, 0, 2**63 - 1))
         ranges = {}
         for name, lohi in dict(self.ranges).items():
             lo, hi = (float(v) for v in lohi)
@@ -350,6 +371,11 @@ class RandomSpace:
     @property
     def varied(self) -> tuple[str, ...]:
         return tuple(list(self.ranges) + list(self.choices))
+
+    @property
+    def size(self) -> int:
+        """Number of designs."""
+        return self.samples
 
     def designs(self, settings: SweepSettings = SweepSettings()) -> list[Design]:
         rng = np.random.default_rng(self.seed)
@@ -385,12 +411,17 @@ def space_from_dict(data: Mapping) -> tuple[GridSpace | RandomSpace, SweepSettin
         {"random": {"samples": 200, "seed": 1, "sides": [4, 6, 8],
                     "curvature_fraction": {"uniform": [0.02, 0.98]}, "aspect": {"uniform": [2, 8]}}}
     """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"a sweep file holds a mapping with 'grid' or 'random', got {short_repr(data)}")
     known = {"grid", "random", "fixed", "settings"}
     unknown = set(data) - known
     if unknown:
         raise ValueError(f"unknown sweep file keys {sorted(unknown)}; allowed: {sorted(known)}")
     if ("grid" in data) == ("random" in data):
         raise ValueError("a sweep file needs exactly one of 'grid' and 'random'")
+    for key in ("grid", "random", "fixed", "settings"):
+        if key in data and not isinstance(data[key], Mapping):
+            raise ValueError(f"the sweep file's {key!r} must be a mapping, got {short_repr(data[key])}")
     settings = SweepSettings.from_dict(data.get("settings", {}))
     fixed = dict(data.get("fixed", {}))
     if "grid" in data:
@@ -404,7 +435,8 @@ def space_from_dict(data: Mapping) -> tuple[GridSpace | RandomSpace, SweepSettin
     for name, value in spec.items():
         if isinstance(value, Mapping):
             if set(value) != {"uniform"}:
-                raise ValueError(f"random axis {name}: expected {{'uniform': [low, high]}} or a list, got {value!r}")
+                raise ValueError(f"random axis {name}: expected {{'uniform': [low, high]}} or a list, "
+                                 f"got {short_repr(value)}")
             ranges[name] = value["uniform"]
         else:
             choices[name] = _axis_values(name, value)
@@ -414,10 +446,16 @@ def space_from_dict(data: Mapping) -> tuple[GridSpace | RandomSpace, SweepSettin
 def space_from_file(path: str | Path) -> tuple[GridSpace | RandomSpace, SweepSettings]:
     """Read :func:`space_from_dict`'s form from a ``.json`` or ``.toml`` file."""
     path = Path(path)
+    text = read_input_text(path, "sweep space file")
     if path.suffix.lower() == ".toml":
         import tomllib
 
-        data = tomllib.loads(path.read_text())
+        try:
+            data = tomllib.loads(text)
+        except RecursionError:
+            raise ValueError(f"{path}: the TOML is nested too deeply") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML ({exc})") from None
     else:
-        data = json.loads(path.read_text())
+        data = parse_json(text, str(path))
     return space_from_dict(data)

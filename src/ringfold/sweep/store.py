@@ -21,7 +21,9 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..io import atomic_path, json_ready, write_text_atomic
+from ..files import atomic_path, write_text_atomic
+from ..io import json_ready
+from ..limits import short_repr
 from .space import DESIGN_PARAMETERS, Design
 
 __all__ = ["STORE_FIELDS", "build_dataset", "load_store", "parts_folder", "read_parts", "restore_record", "save_store",
@@ -34,18 +36,18 @@ STORE_FIELDS: dict[str, tuple[str, Any, str]] = {
     "stop_reason": ("str", "", "why the path ended: completed or the stop reason (ringfold.results.FoldStatus)"),
     "message": ("str", "", "why the path ended, or why the design failed"),
     "state": ("str", "", "foldable | inverts | unfoldable | unknown (SPEC 4)"),
-    "peak_moment": ("f8", math.nan, "M_bar = M R0 / GJ at the snapping point"),
+    "peak_moment": ("f8", math.nan, "M_bar = M R0 / GJ at the snapping point (NaN: no interior maximum)"),
     "theta_at_peak": ("f8", math.nan, "rad"),
     "energy_at_pi": ("f8", math.nan, "U_bar = U R0 / GJ at theta = pi"),
     "energy_at_pi_force_free": ("f8", math.nan, "8 pi^2 alpha R0 / L_ring (SPEC 6)"),
     "energy_barrier": ("f8", math.nan, "U_bar at the highest unstable unloaded equilibrium"),
     "moment_at_end": ("f8", math.nan, "M_bar at the end of the path"),
     "theta_end": ("f8", math.nan, "rad"),
-    "bistable": ("bool", False, "two stable unloaded states along the path"),
-    "loops": ("i4", -1, "loops of the folded shape (|turning number|)"),
+    "bistable": ("bool", False, "two stable unloaded states along the path (false also where unknown: see state)"),
+    "loops": ("i4", -1, "loops of the folded shape (|turning number|); -1 where the path did not reach pi"),
     "packing_ratio": ("f8", math.nan, "filled area of the folded shape / deployed area"),
-    "straight_sides": ("bool", False, "folded side curvature below 10 % of 4 pi / L_ring"),
-    "self_intersecting": ("bool", False, "the folded strip passes through itself"),
+    "straight_sides": ("bool", False, "folded side curvature below 10 % of 4 pi / L_ring (false also where unknown)"),
+    "self_intersecting": ("bool", False, "the folded strip passes through itself (false also where unknown)"),
     "side_curvature_ratio": ("f8", math.nan, "max |k1| on the sides at the end / (4 pi R0 / L_ring)"),
     "side_curvature_bar": ("f8", math.nan, "signed mean k1 R0 on the sides at the end of the path"),
     "side_curvature_spread": ("f8", math.nan, "max - min of k1 R0 on the sides at the end"),
@@ -70,13 +72,31 @@ def parts_folder(store: str | Path) -> Path:
     return store.with_name(store.name + ".parts")
 
 
+_JSON_TYPES = {"str": (str,), "f8": (int, float), "i4": (int,), "bool": (bool,)}
+
+
 def restore_record(record: dict) -> dict:
-    """A journaled record with the JSON nulls of float fields back as NaN."""
+    """A journaled record checked field by field, with JSON nulls back as the fields' fills.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field whose value has the wrong type (a corrupt or foreign part).
+    """
+    if not isinstance(record, dict):
+        raise ValueError(f"the record is a {type(record).__name__}, not a mapping")
     out = {}
     for k, v in record.items():
-        if k in STORE_FIELDS and STORE_FIELDS[k][0] == "f8" and v is None:
-            v = math.nan
+        if k in STORE_FIELDS:
+            kind, fill = STORE_FIELDS[k][0], STORE_FIELDS[k][1]
+            if v is None:
+                v = fill
+            elif not isinstance(v, _JSON_TYPES[kind]) or (kind != "bool" and isinstance(v, bool)):
+                raise ValueError(f"field {k!r} = {short_repr(v)} is not a {kind} value")
         elif k in _LIST_FIELDS:
+            if not isinstance(v, list) or not all(x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+                                                  for x in v):
+                raise ValueError(f"field {k!r} = {short_repr(v)} is not a list of numbers")
             v = [math.nan if x is None else x for x in v]
         out[k] = v
     return out
@@ -89,8 +109,13 @@ def write_part(folder: Path, key: str, design: Design, record: dict) -> Path:
     return write_text_atomic(path, json.dumps(json_ready(doc), sort_keys=True) + "\n")
 
 
-def read_parts(folder: str | Path) -> dict[str, dict]:
-    """``{key: record}`` of the journal (unreadable or temporary files are ignored)."""
+def read_parts(folder: str | Path, rejected: list | None = None) -> dict[str, dict]:
+    """``{key: record}`` of the journal.
+
+    Temporary files are ignored; a part that cannot be read, is not a journal part or
+    holds a malformed record is left out (so its design is folded again) and, when
+    ``rejected`` is given, reported there as ``(path, reason)``.
+    """
     folder = Path(folder)
     out = {}
     if not folder.is_dir():
@@ -98,10 +123,12 @@ def read_parts(folder: str | Path) -> dict[str, dict]:
     for path in sorted(folder.glob("*.json")):
         try:
             doc = json.loads(path.read_text())
-        except (OSError, ValueError):
-            continue  # a torn file cannot exist (atomic writes), but a foreign one might
-        if isinstance(doc, dict) and doc.get("key") == path.stem and isinstance(doc.get("record"), dict):
+            if not (isinstance(doc, dict) and doc.get("key") == path.stem and isinstance(doc.get("record"), dict)):
+                raise ValueError("not a journal part of this sweep (no matching key and record)")
             out[path.stem] = restore_record(doc["record"])
+        except (OSError, ValueError, RecursionError) as exc:
+            if rejected is not None:
+                rejected.append((path, str(exc) if not isinstance(exc, RecursionError) else "nested too deeply"))
     return out
 
 
@@ -129,7 +156,7 @@ def build_dataset(designs: Sequence[Design], keys: Sequence[str], records: Seque
     coords["key"] = ("design", np.array(list(keys), dtype=object).astype(str))
     data = {}
     for name, (dtype, fill, doc) in STORE_FIELDS.items():
-        values = [r.get(name, fill) for r in records]
+        values = [fill if r.get(name) is None else r[name] for r in records]
         if dtype == "str":
             arr = np.array([str(v) for v in values], dtype=object).astype(str) if n else np.array([], dtype=str)
         elif dtype == "bool":

@@ -1,0 +1,75 @@
+"""Worker processes that die with their parent and stop at once when interrupted (physics-free).
+
+Contract: :func:`process_pool` is a :class:`concurrent.futures.ProcessPoolExecutor`
+whose spawned workers (a) are killed by the kernel when the process that started them
+dies, even by ``SIGKILL`` (Linux ``prctl(PR_SET_PDEATHSIG)``; elsewhere a watchdog thread
+that exits when the parent is gone), and (b) ignore ``SIGINT``, so that Ctrl-C, which the
+terminal sends to the whole process group, reaches only the parent; the parent then calls
+:func:`stop_pool`, which terminates the workers instead of waiting for their folds.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+
+__all__ = ["process_pool", "stop_pool"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: follow the parent's death, leave Ctrl-C to the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+        except OSError:  # pragma: no cover - no libc: the watchdog below still works
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watchdog():
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watchdog, name="ringfold-parent-watchdog", daemon=True).start()
+
+
+def process_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+    """A pool of ``workers`` spawned processes that die with this one and ignore SIGINT.
+
+    Spawned (not forked): workers start clean, with no inherited threads, locks or
+    matplotlib state.
+    """
+    return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=_die_with_parent, initargs=(os.getpid(),))
+
+
+def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Stop ``pool`` now: cancel what has not started and terminate the running workers.
+
+    Finished work is not affected (results written by the workers stay); running work is
+    lost. Used on Ctrl-C and on any error that ends a run early.
+    """
+    pool.shutdown(wait=False, cancel_futures=True)
+    # the executor keeps its worker processes in a private mapping; terminating them is the
+    # only way not to wait for a long fold to finish
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + 5.0
+    for process in processes:
+        process.join(timeout=max(0.0, deadline - time.monotonic()))
+        if process.is_alive():  # pragma: no cover - a worker that ignores SIGTERM
+            process.kill()
