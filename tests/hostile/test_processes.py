@@ -175,7 +175,7 @@ def test_a_waiting_sweep_runs_after_the_first_and_reuses_its_designs(tmp_path):
     results = {}
 
     def first():
-        results["first"] = run_sweep(space, store, settings=settings, backend="serial")
+        results["first"] = run_sweep(space, store, settings=settings, backend="serial", lock_timeout=120)
 
     thread = threading.Thread(target=first)
     thread.start()

@@ -152,12 +152,12 @@ def test_serial_sweep_store_and_resume(tmp_path):
     assert "outside" in ds.message.values[3] and ds.attrs["varied"] == "curvature"
     # a rerun reuses everything; a lost part and a stale temporary file are handled
     folder = parts_folder(store)
-    (folder / "junk.json.tmp").write_text("{")
+    (folder / ".junk.json.x1y2.ringfold.tmp").write_text("{")
     lost = sorted(folder.glob("*.json"))[0]
     lost.unlink()
     again = run_sweep(space, store, backend="serial")
     assert (again.computed, again.reused) == (1, 3)
-    assert not list(folder.glob("*.tmp"))
+    assert not list(folder.glob("*.ringfold.tmp"))
     assert_same_results(load_store(store), ds)
     assert set(read_parts(folder)) == set(ds.key.values)
 
