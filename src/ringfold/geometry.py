@@ -387,6 +387,12 @@ def _side_length(n: int, c: float, R0: float, size: SizeConvention) -> float:
     return _side_length_circumradius(n, c, R0)
 
 
+def format_range(low: float, high: float, digits: int = 4) -> str:
+    """``[low, high]`` printed with ``digits`` decimals, rounded inward: every printed value is admissible."""
+    scale = 10.0 ** digits
+    return f"[{math.ceil(low * scale) / scale:.{digits}f}, {math.floor(high * scale) / scale:.{digits}f}]"
+
+
 def admissible_curvature_range(sides: int, size: SizeConvention = SizeConvention.SOURCE) -> tuple[float, float]:
     """Range of normalized side curvature ``c = R0/Rn`` for a regular ``sides``-gon.
 
@@ -462,7 +468,7 @@ class PolygonRing(Ring):
         slack = _RANGE_SLACK * max(1.0, abs(c))
         if not math.isfinite(c) or c < low - slack or c > high + slack:
             raise CurvatureOutOfRange(
-                f"curvature {c!r} is outside [{low:.4f}, {high:.4f}] for a {n}-gon "
+                f"curvature {c!r} is outside {format_range(low, high)} for a {n}-gon "
                 f"with rc = {rc / R0:.4g} R0 under the '{self.size.value}' size convention "
                 "(beyond the limits adjacent sides would cross after meeting in a cusp)"
             )

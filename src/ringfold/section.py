@@ -58,7 +58,7 @@ def torsion_factor(aspect: float, rtol: float = 1e-15) -> float:
 
 @dataclass(frozen=True)
 class Material:
-    """Isotropic linear-elastic material.
+    """Linear-elastic material: isotropic, or with its own shear modulus.
 
     Parameters
     ----------
@@ -66,10 +66,16 @@ class Material:
         ``E`` in Pa (default 200 GPa, the source study's steel).
     poisson_ratio
         ``nu``, dimensionless, in (-1, 0.5).
+    shear_modulus_override
+        ``G`` in Pa for a strip whose shear modulus is not ``E / (2 (1 + nu))`` (a
+        transversely isotropic strip: fibre composites, laminated steel). ``None`` (the
+        default) is the isotropic material. It is the only way to reach torsional
+        stiffness ratios ``alpha = EI1 / GJ`` beyond those of isotropic materials.
     """
 
     youngs_modulus: float = 200e9
     poisson_ratio: float = 0.3
+    shear_modulus_override: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "youngs_modulus",
@@ -78,10 +84,15 @@ class Material:
         if not (-1.0 < nu < 0.5):
             raise ValueError(f"poisson_ratio (nu) {nu!r} is outside the allowed range (-1, 0.5)")
         object.__setattr__(self, "poisson_ratio", nu)
+        if self.shear_modulus_override is not None:
+            object.__setattr__(self, "shear_modulus_override",
+                               check_in_range("shear_modulus (G)", self.shear_modulus_override, *MODULUS_RANGE, "Pa"))
 
     @property
     def shear_modulus(self) -> float:
-        """``G = E / (2 (1 + nu))`` in Pa."""
+        """``G`` in Pa: ``E / (2 (1 + nu))``, or the override."""
+        if self.shear_modulus_override is not None:
+            return self.shear_modulus_override
         return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
 
 

@@ -82,7 +82,7 @@ def test_circle_and_size_option(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--curvature", "-2.5"], "curvature -2.5 is outside [-2.0944, 3.0000]"),
+    (["--curvature", "-2.5"], "curvature -2.5 is outside [-2.0943, 3.0000]"),
     (["--polygon", "8", "--curvature", "3.7"], "outside [-3.0785, 3.6131]"),
     (["--polygon", "2"], "integer >= 3"),
     (["--polygon", "5"], "even number of sides"),
@@ -160,3 +160,15 @@ def test_double_layer_square_runs_from_the_command_line(tmp_path):
 def test_eight_from_the_command_line(tmp_path):
     data = json.loads(run(["fold", "--eight", "--json", "--no-figures", "--out", str(tmp_path)]).output)
     assert data["loops"] == 1 and data["straight_sides"] is True and data["state"] == "inverts"
+
+
+def test_the_printed_limits_are_accepted(tmp_path):
+    """Range messages round inward, so every printed limit can be typed back."""
+    import re
+
+    res = CliRunner().invoke(main, ["fold", "--curvature", "-2.5", "--json", "--no-figures", "--out", str(tmp_path)])
+    low, high = map(float, re.search(r"outside \[(\S+), (\S+)\]", res.output).groups())
+    for c in (low, high):
+        ok = CliRunner().invoke(main, ["fold", "--curvature", str(c), "--json", "--no-figures", "--out",
+                                       str(tmp_path / str(c))])
+        assert ok.exit_code in (0, 1), ok.output  # folded (a limit may fail to reach pi), not refused

@@ -110,7 +110,7 @@ def test_rejected_designs_are_records_with_reasons():
     odd = evaluate_design(Design(sides=5, model="rod"))
     assert odd["status"] == "invalid" and "use model 'der'" in odd["message"]
     out = evaluate_design(Design(sides=6, curvature=-3.0))
-    assert out["status"] == "invalid" and "outside [-2.0944, 3.0000]" in out["message"]
+    assert out["status"] == "invalid" and "outside [-2.0943, 3.0000]" in out["message"]
     flat = evaluate_design(Design(aspect=0.5))
     assert flat["status"] == "invalid" and "aspect ratio" in flat["message"]
     # rejected designs get distinct, stable keys

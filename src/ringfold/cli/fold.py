@@ -16,7 +16,7 @@ from pathlib import Path
 
 import click
 
-from ..geometry import SizeConvention
+from ..geometry import SizeConvention, format_range
 from .build import build_specs, given_options, require_applicable, usage_error
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
 from .output import FractionBar, format_summary, prepare_output_folder, write_fold_outputs
@@ -116,7 +116,7 @@ def range_(sides, size):
         lo, hi = admissible_curvature_range(sides, SizeConvention(size))
     except ValueError as exc:
         raise usage_error(exc) from None
-    click.echo(f"{sides}-gon, size convention '{size}': c in [{lo:.6f}, {hi:.6f}]")
+    click.echo(f"{sides}-gon, size convention '{size}': c in {format_range(lo, hi, 6)}")
 
 
 @click.command()

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import click
 
+from ..geometry import format_range
+
 __all__ = ["FractionBar", "NullBar", "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder",
            "write_fold_outputs"]
 
@@ -154,7 +156,7 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
     ]
     if s.admissible_curvature:
         lo, hi = s.admissible_curvature
-        lines.append(f"  admissible c      [{lo:.4f}, {hi:.4f}]")
+        lines.append(f"  admissible c      {format_range(lo, hi)}")
     lines += list(extra_lines)
     lines.append(f"  fold time         {1e3 * s.wall_seconds:.1f} ms")
     if out_dir is not None:

@@ -273,6 +273,9 @@ def fold_deck(ring: Ring, section: Section = Section(), material: Material = Mat
     Deck
     """
     mesh = beam_mesh(ring, options)
+    if poisson_ratio is None and material.shear_modulus_override is not None:
+        # an isotropic beam element with this E and nu has the material's shear modulus
+        poisson_ratio = material.youngs_modulus / (2.0 * material.shear_modulus) - 1.0
     nu = material.poisson_ratio if poisson_ratio is None else float(poisson_ratio)
     if not (-1.0 < nu < 0.5):
         raise ValueError(f"poisson_ratio {nu!r} is outside the allowed range (-1, 0.5)")

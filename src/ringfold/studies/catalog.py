@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ..geometry import SizeConvention, admissible_curvature_range
+from ..geometry import SizeConvention, admissible_curvature_range, format_range
 from ..results import Model
 from ..section import Section
 from ..specs import RingFamily, build_ring
@@ -69,7 +69,7 @@ def _polygon_cases(sides: int, curvatures: Sequence[float], layers: int, models:
         label = f"c = {listed:g}"
         if note:
             low, high = admissible_curvature_range(sides, size)
-            note += f" (admissible range under the '{size.value}' size convention: [{low:.4f}, {high:.4f}])"
+            note += f" (admissible range under the '{size.value}' size convention: {format_range(low, high)})"
         cases.append(StudyCase(label, ring, models, listed, note, reported))
     return tuple(cases)
 
