@@ -190,8 +190,8 @@ def best_fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
         raise ValueError("points must contain at least one point")
     origin = pts.mean(axis=0)
     centred = pts - origin
-    # full_matrices=True so that vt is always 3x3, even for n < 3.
-    _, _, vt = np.linalg.svd(centred, full_matrices=True)
+    # the reduced decomposition (never an n x n factor) has a 3 x 3 vt once n >= 3
+    _, _, vt = np.linalg.svd(centred, full_matrices=len(pts) < 3)
     e0 = vt[0]
     normal = vt[2]
     # Orient the normal along the vector area of the closed polyline.

@@ -61,10 +61,10 @@ def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
     Finished work is not affected (results written by the workers stay); running work is
     lost. Used on Ctrl-C and on any error that ends a run early.
     """
-    pool.shutdown(wait=False, cancel_futures=True)
-    # the executor keeps its worker processes in a private mapping; terminating them is the
-    # only way not to wait for a long fold to finish
+    # the executor keeps its worker processes in a private mapping (which shutdown() clears:
+    # take them first); terminating them is the only way not to wait for a long fold
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.terminate()

@@ -47,7 +47,7 @@ VIOLATIONS = [
     ("rod/solve.py", "from ..der import model as _sibling", "the models never import each other"),
     ("analysis.py", "import matplotlib as _mpl", "matplotlib only under ringfold.plotting"),
     ("sweep/runner.py", "import distributed as _dask", "Dask only in ringfold.sweep.backend"),
-    ("report/table.py", "import plotly as _plotly", "plotly only in ringfold.report.html"),
+    ("report/table.py", "import plotly as _plotly", "plotly only in ringfold.report.html and ringfold.serve"),
     ("fold.py", "import click as _click", "click only in the command line"),
 ]
 

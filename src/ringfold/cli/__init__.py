@@ -20,6 +20,7 @@ import click
 
 from .fe import compare, fe
 from .fold import fold, range_, validate
+from .serve import serve
 from .study import export, study
 from .sweep import design_map, inverse, sweep
 
@@ -32,6 +33,6 @@ def main() -> None:
     """Snap-folding of elastic rings (ring origami)."""
 
 
-for _command in (fold, range_, validate, fe, compare, study, export, sweep, inverse, design_map):
+for _command in (fold, range_, validate, fe, compare, study, export, sweep, inverse, design_map, serve):
     main.add_command(_command)
 

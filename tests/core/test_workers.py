@@ -1,0 +1,24 @@
+"""The worker pool: stop_pool ends running work at once, the parent stays alive."""
+
+from __future__ import annotations
+
+import time
+
+from ringfold.workers import process_pool, stop_pool
+
+
+def test_stop_pool_terminates_a_running_worker_while_the_parent_lives_on():
+    pool = process_pool(1)
+    future = pool.submit(time.sleep, 60.0)
+    deadline = time.monotonic() + 60.0
+    while not future.running() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    workers = list(pool._processes.values())
+    assert len(workers) == 1 and workers[0].is_alive()
+
+    started = time.monotonic()
+    stop_pool(pool)
+    elapsed = time.monotonic() - started
+
+    assert not workers[0].is_alive(), "the worker still runs its 60 s task after stop_pool"
+    assert elapsed < 10.0, f"stop_pool waited {elapsed:.1f} s instead of terminating the worker"
