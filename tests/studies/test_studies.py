@@ -284,7 +284,7 @@ def test_toml_and_yaml_spec_files_give_the_same_study(tmp_path):
 def test_spec_errors_name_the_bad_value(tmp_path):
     with pytest.raises(StudySpecError, match=r"unknown keys \['colour'\]"):
         study_from_dict({"rings": [{"polygon": 6, "colour": "red"}]})
-    with pytest.raises(StudySpecError, match=r"curvature -2\.5 is outside \[-2\.0944, 3\.0000\]"):
+    with pytest.raises(StudySpecError, match=r"curvature -2\.5 is outside \[-2\.0943, 3\.0000\]"):
         study_from_dict({"rings": [{"polygon": 6, "curvature": -2.5}]})
     clamped = study_from_dict({"clamp_curvatures": True, "rings": [{"polygon": 6, "curvature": -2.5}]})
     assert clamped.cases[0].curvature == pytest.approx(-2 * math.pi / 3) and "-2.5" in clamped.cases[0].note

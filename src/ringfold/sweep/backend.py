@@ -1,6 +1,7 @@
 """Running sweep designs on ``dask.distributed``: the only module that imports Dask.
 
-Contract: :func:`evaluate_on_cluster` submits :func:`ringfold.sweep.evaluate.evaluate_design` for
+Contract: :func:`evaluate_on_cluster` submits an evaluation function (by default
+:func:`ringfold.sweep.evaluate.evaluate_design`; the state atlas submits its own) for
 every design to a Dask cluster and hands each finished record back to a callback *in this
 process*, in completion order (so the journal is written where the sweep runs, and any
 cluster works, whether or not it shares a file system with this machine). The cluster is
@@ -117,15 +118,18 @@ def cluster_client(scheduler: "str | Client | None" = None, workers: int = 2) ->
 
 def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
                         finished: Callable[[str, dict], None], *, scheduler: "str | Client | None" = None,
-                        workers: int = 2) -> None:
+                        workers: int = 2,
+                        evaluate: Callable[[Design, SweepSettings], dict] = evaluate_design) -> None:
     """Evaluate ``todo`` (``{key: design}``) on a cluster; call ``finished(key, record)`` for each.
 
-    The task of design ``key`` is named ``ringfold-design-<key>`` on the scheduler.
+    ``evaluate(design, settings)`` runs on the workers (a module-level function, so that
+    it pickles by reference). The task of design ``key`` is named
+    ``ringfold-design-<key>`` on the scheduler.
     """
     with cluster_client(scheduler, workers) as client:
         futures = {}
         for key, design in todo.items():
-            fut = client.submit(evaluate_design, design, settings, key=f"ringfold-design-{key}", retries=0)
+            fut = client.submit(evaluate, design, settings, key=f"ringfold-design-{key}", retries=0)
             futures[fut] = key
         for fut in as_completed(list(futures)):
             key = futures.pop(fut)

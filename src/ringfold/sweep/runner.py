@@ -12,10 +12,11 @@ is refused with a message, so two writers never interleave.
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,8 @@ from .evaluate import design_key, evaluate_design
 from .space import MAX_DESIGNS, Design, GridSpace, RandomSpace, SweepSettings
 from .store import restore_record, build_dataset, parts_folder, read_parts, save_store, write_part
 
-__all__ = ["MAX_DESIGNS", "Backend", "StoreLocked", "SweepOutcome", "run_sweep"]
+__all__ = ["MAX_DESIGNS", "Backend", "JournaledRun", "StoreLocked", "SweepOutcome", "check_backend", "list_designs", "run_journaled",
+           "run_sweep", "store_lock"]
 
 
 class Backend(enum.Enum):
@@ -106,39 +108,88 @@ def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Pa
     StoreLocked
         When another sweep holds the store's lock.
     """
+    backend = check_backend(backend)
+    designs = list_designs(space, settings)
+    keys = [design_key(d, settings) for d in designs]
+    store = Path(store)
+    with store_lock(store, lock_timeout):
+        run = run_journaled(designs, keys, parts_folder(store), evaluate_design, settings, backend=backend,
+                            scheduler=scheduler, workers=workers, progress=progress, on_start=on_start)
+        records = [run.records.get(k) or {"status": "error", "message": "not evaluated"} for k in keys]
+        attrs = {"ringfold_version": __version__, "settings": json.dumps(settings.to_dict(), sort_keys=True)}
+        if hasattr(space, "to_dict"):
+            attrs["space"] = json.dumps(space.to_dict(), sort_keys=True)
+            attrs["varied"] = ",".join(space.varied)
+        ds = build_dataset(designs, keys, records, attrs)
+        save_store(ds, store)
+    return SweepOutcome(ds, store, run.computed, run.reused, run.seconds, run.rejected)
+
+
+def check_backend(backend: Backend | str) -> Backend:
+    """``backend`` as a :class:`Backend`, or a :class:`ValueError` listing the allowed ones."""
     try:
-        backend = Backend(backend)
+        return Backend(backend)
     except ValueError:
         raise ValueError(f"backend {backend!r} is not allowed; allowed: {[b.value for b in Backend]}") from None
-    store = Path(store)
+
+
+def list_designs(space: GridSpace | RandomSpace | Sequence[Design], settings: SweepSettings) -> list[Design]:
+    """The designs of a space (or list), refused beyond :data:`MAX_DESIGNS`."""
     size = getattr(space, "size", None)
     if size is not None and size > MAX_DESIGNS:
         raise ValueError(f"the space has {size} designs; a sweep takes at most {MAX_DESIGNS}")
     designs = list(space.designs(settings)) if hasattr(space, "designs") else list(space)
     if len(designs) > MAX_DESIGNS:
         raise ValueError(f"{len(designs)} designs; a sweep takes at most {MAX_DESIGNS}")
-    keys = [design_key(d, settings) for d in designs]
-    folder = parts_folder(store)
-    folder.mkdir(parents=True, exist_ok=True)
+    return designs
+
+
+@contextlib.contextmanager
+def store_lock(store: Path, timeout: float = 0.0) -> Iterator[None]:
+    """Hold ``<store>.lock`` (a file lock) while the body runs; :class:`StoreLocked` after ``timeout`` s."""
     lock = FileLock(str(store) + ".lock")
     try:
-        lock.acquire(timeout=lock_timeout)
+        lock.acquire(timeout=timeout)
     except Timeout:
         raise StoreLocked(f"another sweep is writing {store} (its lock {store}.lock is held); wait for it to finish, "
                           "or write to another store") from None
     try:
-        return _run_locked(space, designs, keys, store, folder, settings, backend, scheduler, workers, progress,
-                           on_start)
+        yield
     finally:
         lock.release()
 
 
-def _run_locked(space, designs, keys, store, folder, settings, backend, scheduler, workers, progress,
-                on_start) -> SweepOutcome:
+@dataclass(frozen=True)
+class JournaledRun:
+    """What :func:`run_journaled` did: ``records`` (``{key: record}``: the journal's and the
+    errors of this run), designs ``computed`` and ``reused``, ``seconds``, ``rejected`` parts."""
+
+    records: dict
+    computed: int
+    reused: int
+    seconds: float
+    rejected: tuple
+
+
+def run_journaled(designs: Sequence[Design], keys: Sequence[str], folder: Path,
+                  evaluate: Callable[[Design, SweepSettings], dict], settings: SweepSettings, *,
+                  backend: Backend | str = Backend.LOCAL, scheduler: str | None = None, workers: int = 2,
+                  progress: Callable[[int, int], None] | None = None,
+                  on_start: Callable[[int, int], None] | None = None,
+                  restore: Callable[[dict], dict] = restore_record) -> JournaledRun:
+    """Evaluate, on ``backend``, every design whose key has no part in the journal ``folder``.
+
+    Each finished record is journaled at once (a record with ``status = "error"`` is not:
+    the next run retries it); ``restore`` checks a journaled record read back (and
+    refuses a corrupt one with :class:`ValueError`). The caller holds the store's lock.
+    """
+    backend = check_backend(backend)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(folder)
-    remove_stale_temporaries(store.parent)
+    remove_stale_temporaries(folder.parent)
     rejected: list = []
-    done = read_parts(folder, rejected)
+    done = read_parts(folder, rejected, restore)
     todo: dict[str, Design] = {}
     for d, k in zip(designs, keys):
         if k not in done and k not in todo:
@@ -146,15 +197,14 @@ def _run_locked(space, designs, keys, store, folder, settings, backend, schedule
     reused = len({k for k in keys if k in done})
     if on_start is not None:
         on_start(len(todo), reused)
-    errors: dict[str, dict] = {}
     count = [0]
 
     def finished(key: str, record: dict) -> None:
         if record.get("status") == "error":
-            errors[key] = record  # not journaled: the next run retries it
+            done[key] = record
         else:
             write_part(folder, key, todo[key], record)
-            done[key] = restore_record(json_ready(record))
+            done[key] = restore(json_ready(record))
         count[0] += 1
         if progress is not None:
             progress(count[0], len(todo))
@@ -163,18 +213,10 @@ def _run_locked(space, designs, keys, store, folder, settings, backend, schedule
     if todo:
         if backend is Backend.SERIAL:
             for key, design in todo.items():
-                finished(key, evaluate_design(design, settings))
+                finished(key, evaluate(design, settings))
         else:
             from .backend import evaluate_on_cluster
 
-            evaluate_on_cluster(todo, settings, finished,
+            evaluate_on_cluster(todo, settings, finished, evaluate=evaluate,
                                 scheduler=scheduler if backend is Backend.SCHEDULER else None, workers=workers)
-    seconds = time.perf_counter() - t0
-    records = [done.get(k) or errors.get(k) or {"status": "error", "message": "not evaluated"} for k in keys]
-    attrs = {"ringfold_version": __version__, "settings": json.dumps(settings.to_dict(), sort_keys=True)}
-    if hasattr(space, "to_dict"):
-        attrs["space"] = json.dumps(space.to_dict(), sort_keys=True)
-        attrs["varied"] = ",".join(space.varied)
-    ds = build_dataset(designs, keys, records, attrs)
-    save_store(ds, store)
-    return SweepOutcome(ds, store, len(todo), reused, seconds, tuple(rejected))
+    return JournaledRun(done, len(todo), reused, time.perf_counter() - t0, tuple(rejected))

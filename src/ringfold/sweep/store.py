@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -109,12 +109,13 @@ def write_part(folder: Path, key: str, design: Design, record: dict) -> Path:
     return write_text_atomic(path, json.dumps(json_ready(doc), sort_keys=True) + "\n")
 
 
-def read_parts(folder: str | Path, rejected: list | None = None) -> dict[str, dict]:
+def read_parts(folder: str | Path, rejected: list | None = None,
+               restore: Callable[[dict], dict] = restore_record) -> dict[str, dict]:
     """``{key: record}`` of the journal.
 
     Temporary files are ignored; a part that cannot be read, is not a journal part or
-    holds a malformed record is left out (so its design is folded again) and, when
-    ``rejected`` is given, reported there as ``(path, reason)``.
+    holds a record that ``restore`` refuses (``ValueError``) is left out (so its design is
+    evaluated again) and, when ``rejected`` is given, reported there as ``(path, reason)``.
     """
     folder = Path(folder)
     out = {}
@@ -125,7 +126,7 @@ def read_parts(folder: str | Path, rejected: list | None = None) -> dict[str, di
             doc = json.loads(path.read_text())
             if not (isinstance(doc, dict) and doc.get("key") == path.stem and isinstance(doc.get("record"), dict)):
                 raise ValueError("not a journal part of this sweep (no matching key and record)")
-            out[path.stem] = restore_record(doc["record"])
+            out[path.stem] = restore(doc["record"])
         except (OSError, ValueError, RecursionError) as exc:
             if rejected is not None:
                 rejected.append((path, str(exc) if not isinstance(exc, RecursionError) else "nested too deeply"))
