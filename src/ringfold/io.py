@@ -27,7 +27,10 @@ __all__ = ["curves_csv", "json_ready", "load_result", "save_result", "spec_key",
 
 
 def json_ready(value):
-    """``value`` with numpy scalars as Python numbers and NaN/inf as ``None`` (JSON has neither)."""
+    """``value`` with numpy scalars and arrays as Python numbers and lists, NaN/inf as ``None``
+    (JSON has neither)."""
+    if isinstance(value, np.ndarray):
+        return json_ready(value.tolist())
     if isinstance(value, dict):
         return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

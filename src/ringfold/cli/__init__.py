@@ -21,6 +21,7 @@ import click
 from .fe import compare, fe
 from .fold import fold, range_, validate
 from .serve import serve
+from .states import atlas, branches, states
 from .study import export, study
 from .sweep import design_map, inverse, sweep
 
@@ -33,6 +34,7 @@ def main() -> None:
     """Snap-folding of elastic rings (ring origami)."""
 
 
-for _command in (fold, range_, validate, fe, compare, study, export, sweep, inverse, design_map, serve):
+for _command in (fold, range_, validate, states, branches, atlas, fe, compare, study, export, sweep, inverse,
+                 design_map, serve):
     main.add_command(_command)
 

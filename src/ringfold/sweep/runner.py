@@ -29,7 +29,7 @@ from ..io import json_ready
 from ..limits import refuse_enum_value
 from .evaluate import design_key, evaluate_design
 from .space import MAX_DESIGNS, Design, GridSpace, RandomSpace, SweepSettings
-from .store import restore_record, build_dataset, parts_folder, read_parts, save_store, write_part
+from .store import build_dataset, parts_folder, read_parts, restore_record, save_store, write_part
 
 __all__ = ["MAX_DESIGNS", "Backend", "JournaledRun", "StoreLocked", "SweepOutcome", "check_backend", "list_designs", "run_journaled",
            "run_sweep", "store_lock"]
