@@ -19,7 +19,7 @@ import click
 
 from ..geometry import format_range
 
-__all__ = ["FractionBar", "NullBar", "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder",
+__all__ = ["FractionBar", "JournalProgress", "NullBar", "backend_from_options", "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder",
            "write_fold_outputs"]
 
 
@@ -73,6 +73,54 @@ def count_bar(show: bool, length: int, label: str, *, item: bool = False, eta: b
         return NullBar()
     kwargs = {"item_show_func": lambda it: it or ""} if item else {}
     return click.progressbar(length=length, label=label, file=sys.stderr, show_eta=eta, show_pos=True, **kwargs)
+
+
+def backend_from_options(serial: bool, scheduler: str | None):
+    """``(Backend, scheduler address)`` from ``--serial`` and ``--scheduler`` (checked)."""
+    from ..sweep.runner import Backend
+
+    if serial and scheduler:
+        raise click.UsageError("choose one of --serial and --scheduler")
+    if scheduler is not None:
+        from ..sweep.backend import check_address
+
+        try:
+            scheduler = check_address(scheduler)
+        except ValueError as exc:
+            raise click.UsageError(f"--scheduler: {exc}") from None
+    return (Backend.SERIAL if serial else Backend.SCHEDULER if scheduler else Backend.LOCAL), scheduler
+
+
+class JournalProgress:
+    """``on_start`` and ``progress`` callbacks of a journaled run, shown as a count bar on stderr.
+
+    ``describe(todo, reused)`` is the line printed when the run starts; ``unit`` names
+    what is counted. Silent when ``show`` is false. Use as a context manager (the bar
+    closes even when the run is interrupted).
+    """
+
+    def __init__(self, show: bool, unit: str, describe):
+        self.show, self.unit, self.describe = show, unit, describe
+        self.bar = None
+
+    def on_start(self, todo: int, reused: int) -> None:
+        if self.show:
+            click.echo(self.describe(todo, reused), err=True)
+            if todo:
+                self.bar = count_bar(True, todo, self.unit)
+                self.bar.__enter__()
+
+    def progress(self, done: int, total: int) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+        return False
 
 
 class FractionBar:

@@ -20,7 +20,7 @@ import click
 
 from .build import build_specs, given_options, usage_error
 from .options import OUTPUT_FILE, OUTPUT_FOLDER, pop_ring_values, ring_family_options
-from .output import count_bar, prepare_output_file, prepare_output_folder
+from .output import JournalProgress, backend_from_options, prepare_output_file, prepare_output_folder
 
 __all__ = ["atlas", "branches", "states"]
 
@@ -243,18 +243,10 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
     """
     from ..geometry import SizeConvention
     from ..states.atlas import run_atlas
-    from ..sweep.runner import Backend, StoreLocked
+    from ..sweep.runner import StoreLocked
     from ..sweep.space import SweepSettings
 
-    if serial and scheduler:
-        raise click.UsageError("choose one of --serial and --scheduler")
-    if scheduler is not None:
-        from ..sweep.backend import check_address
-
-        try:
-            scheduler = check_address(scheduler)
-        except ValueError as exc:
-            raise click.UsageError(f"--scheduler: {exc}") from None
+    backend, scheduler = backend_from_options(serial, scheduler)
     for name, value, low in (("--corner-ratio", corner_ratio, 0.0), ("--aspect", aspect, 1.0)):
         if not (math.isfinite(value) and value > low):
             raise click.UsageError(f"{name} {value!r} is outside the allowed range ({low:g}, inf)")
@@ -267,26 +259,15 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
         raise usage_error(exc) from None
     store = store or Path(f"ringfold-out/atlas-{sides}gon.nc")
     prepare_output_file(store)
-    backend = Backend.SERIAL if serial else Backend.SCHEDULER if scheduler else Backend.LOCAL
     show = not quiet and not as_json
-    bar = [None]
-
-    def on_start(todo, reused):
-        if show:
-            click.echo(f"atlas: {len(values)} curvatures, {reused} already done, {todo} catalogs to compute", err=True)
-            if todo:
-                bar[0] = count_bar(True, todo, "catalogs")
-                bar[0].__enter__()
-
-    def progress(done, total):
-        if bar[0] is not None:
-            bar[0].update(1)
-
     t0 = time.perf_counter()
+    watch = JournalProgress(show, "catalogs", lambda todo, reused: f"atlas: {len(values)} curvatures, {reused} "
+                                                                   f"already done, {todo} catalogs to compute")
     try:
-        result = run_atlas(sides, values, store, layers=layers, corner_ratio=corner_ratio, aspect=aspect, nu=nu,
-                           settings=settings, backend=backend, scheduler=scheduler, workers=workers,
-                           max_loops=max_loops, progress=progress, on_start=on_start)
+        with watch:
+            result = run_atlas(sides, values, store, layers=layers, corner_ratio=corner_ratio, aspect=aspect, nu=nu,
+                               settings=settings, backend=backend, scheduler=scheduler, workers=workers,
+                               max_loops=max_loops, progress=watch.progress, on_start=watch.on_start)
     except KeyboardInterrupt:
         click.echo(f"\ninterrupted: finished curvatures are journaled in {store}.parts/; run the same command again "
                    "to resume", err=True)
@@ -295,9 +276,6 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
         raise click.ClickException(str(exc)) from None
     except ValueError as exc:
         raise usage_error(exc) from None
-    finally:
-        if bar[0] is not None:
-            bar[0].__exit__(None, None, None)
     figure = None
     if not no_figures:
         from ..plotting.states import plot_atlas

@@ -17,7 +17,7 @@ from pathlib import Path
 import click
 
 from .options import OUTPUT_FILE
-from .output import count_bar, prepare_output_file
+from .output import JournalProgress, backend_from_options, prepare_output_file
 
 __all__ = ["design_map", "inverse", "sweep"]
 
@@ -122,41 +122,22 @@ def sweep(sides, layers, curvature, corner_ratio, aspect, nu, model, space_file,
 
     axes = dict(sides=sides, layers=layers, curvature=curvature, corner_ratio=corner_ratio, aspect=aspect, nu=nu,
                 model=model)
-    if serial and scheduler:
-        raise click.UsageError("choose one of --serial and --scheduler")
-    if scheduler is not None:
-        from ..sweep.backend import check_address
-
-        try:
-            scheduler = check_address(scheduler)
-        except ValueError as exc:
-            raise click.UsageError(f"--scheduler: {exc}") from None
+    backend, scheduler = backend_from_options(serial, scheduler)
     prepare_output_file(store)
     try:
         space, settings = _space_and_settings(space_file, random_samples, seed, axes, summary, nodes)
         designs = space.designs(settings)
     except (ValueError, TypeError, KeyError) as exc:
         raise click.UsageError(str(exc)) from None
-    backend = Backend.SERIAL if serial else Backend.SCHEDULER if scheduler else Backend.LOCAL
     show = not quiet and not as_json
-    bar = [None]
-
-    def on_start(todo, reused):
-        if show:
-            where = {Backend.SERIAL: "in this process", Backend.SCHEDULER: f"on {scheduler}",
-                     Backend.LOCAL: f"on a local Dask cluster ({workers} workers)"}[backend]
-            click.echo(f"sweep: {len(designs)} designs, {reused} already done, {todo} to fold {where}", err=True)
-            if todo:
-                bar[0] = count_bar(True, todo, "designs")
-                bar[0].__enter__()
-
-    def progress(done, total):
-        if bar[0] is not None:
-            bar[0].update(1)
-
+    where = {Backend.SERIAL: "in this process", Backend.SCHEDULER: f"on {scheduler}",
+             Backend.LOCAL: f"on a local Dask cluster ({workers} workers)"}[backend]
+    watch = JournalProgress(show, "designs", lambda todo, reused: f"sweep: {len(designs)} designs, {reused} already "
+                                                                  f"done, {todo} to fold {where}")
     try:
-        outcome = run_sweep(space, store, settings=settings, backend=backend, scheduler=scheduler, workers=workers,
-                            progress=progress, on_start=on_start)
+        with watch:
+            outcome = run_sweep(space, store, settings=settings, backend=backend, scheduler=scheduler,
+                                workers=workers, progress=watch.progress, on_start=watch.on_start)
     except KeyboardInterrupt:
         click.echo(f"\ninterrupted: finished designs are journaled in {store}.parts/; run the same command "
                    "again to resume", err=True)
@@ -165,9 +146,6 @@ def sweep(sides, layers, curvature, corner_ratio, aspect, nu, model, space_file,
         raise click.ClickException(str(exc)) from None
     except RuntimeError as exc:  # the cluster could not be reached
         raise click.ClickException(str(exc)) from None
-    finally:
-        if bar[0] is not None:
-            bar[0].__exit__(None, None, None)
     for path, reason in outcome.rejected:
         click.echo(f"note: journal part {path} was not usable ({reason}); its design was folded again", err=True)
     ds = outcome.dataset
