@@ -49,12 +49,14 @@ def _models(ring, choice: str | None):
 def _format_catalog(catalog) -> str:
     lines = [f"states of the {catalog.ring.description}: {len(catalog.stable)} stable of {len(catalog.states)} "
              f"({catalog.seconds:.1f} s)",
-             f"  {'#':>2}  {'shape':<11} {'stability':<10} {'U_bar':>9}  {'lowest eigenvalues':<20} models"]
+             f"  {'#':>2}  {'shape':<11} {'stability':<10} {'U_bar':>9}  {'lowest eigenvalues':<20} {'models':<8} "
+             "strip"]
     for k, s in enumerate(catalog.states):
         shape = "non-planar" if s.loops is None else f"{s.loops} loop" + ("" if s.loops == 1 else "s")
         eig = " ".join(f"{v:.3g}" for v in s.lowest_eigenvalues[:2]) or "-"
         models = "+".join(m.value for m, _ in s.model_energies)
-        lines.append(f"  {k:>2}  {shape:<11} {s.stability.value:<10} {s.energy_bar:9.4f}  {eig:<20} {models}")
+        strip = "passes through itself" if s.planar and s.shape.self_intersecting else ""
+        lines.append(f"  {k:>2}  {shape:<11} {s.stability.value:<10} {s.energy_bar:9.4f}  {eig:<20} {models:<8} {strip}")
     for b in catalog.barriers:
         lines.append(f"  barrier {b.start} -> {b.end}: {b.height:.4g} (peak U_bar = {b.peak:.4f}, branch {b.branch})")
     lines += [f"  note: {n}" for n in catalog.notes]
