@@ -76,6 +76,12 @@ def test_branches_of_the_hexagon(tmp_path):
     assert path["origin"] is None and path["theta_min"] == 0.0 and path["theta_max"] == pytest.approx(math.pi)
     # the moment vanishes at the flat start and at the three unloaded states the path meets
     assert [s["stability"] for s in doc["states"]] == ["stable", "unstable", "stable"]
+    # per point, the stability index's parity under angle control: it starts even and changes only
+    # at a fold in theta or a branch point (this path has neither: the snap is one of moment control)
+    parity = path["stability_index_parity"]
+    changes = sum(1 for a, b in zip(parity, parity[1:]) if a != b)
+    assert len(parity) == path["points"] and parity[0] == 0
+    assert changes == len(path["folds"]) + len(doc["branch_points"]) == 0
     assert (tmp_path / "branches.png").stat().st_size > 0
 
 

@@ -177,7 +177,10 @@ def _diagram_dict(diagram, found, model, ring) -> dict:
                       "ends": [e.value for e in b.ends],
                       "folds": [float(p.lam) for p in b.folds],
                       "theta": b.path.lam, "moment_bar": b.path.observables[:, 0],
-                      "energy_bar": b.path.observables[:, 1]} for b in diagram.branches],
+                      "energy_bar": b.path.observables[:, 1],
+                      # per point: the parity of the stability index under angle control (0: as
+                      # stable as the flat start; the sign changes of det R_x counted from it)
+                      "stability_index_parity": b.path.stability_parity} for b in diagram.branches],
         "branch_points": [{"id": n.id, "theta": n.lam, "branches": list(n.branches), "simple": n.simple}
                           for n in diagram.branch_points],
         "states": [{"branch": s.branch, "theta": s.state.theta, "label": s.state.label,
