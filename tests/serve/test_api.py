@@ -1,5 +1,6 @@
 """The designer's HTTP API through the framework's test client: the command line's numbers,
-the API's errors, uploads, the results cache, superseded requests, jobs and their queue."""
+the API's errors, uploads, the results cache, superseded requests, jobs and their queue, and
+the stable-state catalog run as a job."""
 
 from __future__ import annotations
 
@@ -325,7 +326,8 @@ def test_status_and_the_curvature_slider_ends(client):
     status = client.get("/api/status").json()
     assert set(status) >= {"warm", "version", "jobs", "cache", "features", "limits"}
     assert status["limits"]["max_input_bytes"] == MAX_INPUT_BYTES
-    assert status["features"]["stable_states"] is False  # the panel is a placeholder
+    assert status["features"]["stable_states"] is True  # the panel runs catalogs
+    assert status["features"]["states_catalog"] is True
     end = client.get("/api/range?sides=6").json()
     assert end["low"] == pytest.approx(-2 * math.pi / 3) and end["slider_low"] == -2.094
     assert end["slider_high"] == 3.0
@@ -345,13 +347,16 @@ def test_the_slider_ends_are_accepted_and_within_one_step_of_the_range(size):
             PolygonRing(sides, end, size=size)  # accepted: raises otherwise
 
 
-def test_the_stable_states_hook_is_501_until_ringfold_states_exists(client, monkeypatch):
+def test_get_stable_states_points_to_post_and_is_501_without_ringfold_states(client, monkeypatch):
     response = client.get("/api/stable-states")
-    assert response.status_code == 501 and "ringfold.states" in response.json()["error"]
+    assert response.status_code == 405 and response.headers["allow"] == "POST"
+    assert "start it with POST /api/stable-states" in response.json()["error"]
     import ringfold.serve.app as app_module
 
-    monkeypatch.setattr(app_module, "states_available", lambda: True)
-    assert "does not show its stable states yet" in client.get("/api/stable-states").json()["error"]
+    monkeypatch.setattr(app_module, "states_available", lambda: False)
+    assert client.get("/api/status").json()["features"]["stable_states"] is False
+    missing = post_json(client, "/api/stable-states", {"design": DESIGN})
+    assert missing.status_code == 501 and "ringfold.states" in missing.json()["error"]
 
 
 # --- jobs -------------------------------------------------------------------------------------------------------
@@ -440,3 +445,174 @@ def test_job_requests_are_validated(client):
                                    "[12, 20000]")
     fe = post_json(client, "/api/jobs", {"design": DESIGN, "model": "fe"})
     assert fe.status_code == 422 and fe.json()["error"].startswith("model = 'fe'")
+
+
+# --- stable states ----------------------------------------------------------------------------------------------
+
+CIRCLE = {"family": "circle"}
+
+
+def _states_specs(design: dict, model: str = "auto", max_loops: int = 5):
+    """The specifications of a catalog request, as the server makes them."""
+    from ringfold.serve.designs import StatesRequest, states_specs
+
+    return states_specs(StatesRequest(design=Design(**design), model=model, max_loops=max_loops))
+
+
+def _states_reference(design: dict, model: str = "auto", max_loops: int = 5):
+    """The specifications of a catalog request and the Python API's catalog of them."""
+    from ringfold.states.catalog import state_catalog
+
+    specs = _states_specs(design, model, max_loops)
+    return specs, state_catalog(specs.ring, specs.section, specs.material, models=specs.models,
+                                max_loops=specs.max_loops)
+
+
+@pytest.fixture(scope="module")
+def circle_states():
+    """The circle's catalog through the API (its job's trace and payload, a second request),
+    and the Python API's catalog of the same specifications."""
+    with client_for(warm=False) as c:
+        response = post_json(c, "/api/stable-states", {"design": CIRCLE})
+        assert response.status_code == 202, response.text
+        submitted = response.json()
+        job, seen = wait_for(c, submitted["id"], ("done", "failed", "cancelled"))
+        assert job["state"] == "done", job
+        payload = c.get(job["result"])
+        assert payload.status_code == 200, payload.text
+        again = post_json(c, "/api/stable-states", {"design": CIRCLE}).json()
+        as_fold = c.get(f"/api/results/{job['key']}")
+    specs, catalog = _states_reference(CIRCLE)
+    return {"submitted": submitted, "seen": seen, "job": job, "payload": payload.json(), "again": again,
+            "as_fold": as_fold, "specs": specs, "catalog": catalog}
+
+
+@pytest.mark.slow
+def test_the_circles_catalog_job_has_the_stable_three_covered_circle(circle_states):
+    """The stable three-loop state of the circle has the rod energy of the three-covered circle,
+    8 pi^2 alpha / L_bar (SPEC 8), and the job went queued -> running (no fraction) -> done."""
+    from ringfold.section import Stiffness
+
+    specs, payload, job = circle_states["specs"], circle_states["payload"], circle_states["job"]
+    stiffness = Stiffness(specs.section, specs.material)
+    L_bar = specs.ring.length / specs.ring.R0
+    assert L_bar == pytest.approx(2 * math.pi, rel=1e-12)
+    three = [st for st in payload["states"] if st["loops"] == 3 and st["stability"] == "stable"]
+    assert len(three) == 1, [st["label"] for st in payload["states"]]
+    assert math.isclose(three[0]["energies_by_model"]["rod"], 8 * math.pi**2 * stiffness.alpha / L_bar, rel_tol=1e-6)
+    assert three[0]["index"] in payload["stable"]
+    # the job: a catalog of the circle by both models, through the job machinery
+    assert circle_states["submitted"]["kind"] == "states" and circle_states["submitted"]["state"] in ("queued",
+                                                                                                      "running")
+    assert job["models"] == ["rod", "der"] == payload["models"] and job["key"] == specs.key == payload["key"]
+    assert job["result"] == f"/api/stable-states/{specs.key}" and job["progress"] == 1.0
+    running = [j for j in circle_states["seen"] if j["state"] == "running"]
+    assert running and all(j["progress"] is None for j in running)  # the catalog reports no fraction
+    assert job["message"].startswith(f"{len(payload['states'])} state(s), {len(payload['stable'])} stable")
+    # cached by design: asking again is a finished job at once, with the same result
+    again = circle_states["again"]
+    assert again["state"] == "done" and again["message"] == "already computed" and again["key"] == job["key"]
+    assert again["id"] != job["id"]
+    # a catalog's key is no fold's
+    assert circle_states["as_fold"].status_code == 404
+    assert f"GET /api/stable-states/{job['key']}" in circle_states["as_fold"].json()["error"]
+
+
+@pytest.mark.slow
+def test_the_catalog_payload_is_the_python_apis_catalog_with_outlines(circle_states):
+    """Every state of the payload equals ``state_catalog(...).to_dict()`` of the same
+    specifications (numbers to 1e-9), and its outline is the state's folded outline in its
+    own plane, thinned to at most 400 points."""
+    from ringfold.plotting.study import folded_outline
+
+    payload, catalog = circle_states["payload"], circle_states["catalog"]
+    expected = json.loads(json.dumps(catalog.to_dict()))
+    outlines = [st.pop("outline") for st in payload["states"]]
+    assert len(payload["states"]) == len(expected["states"]) >= 3
+    assert_same(payload["states"], expected["states"], rtol=1e-9, where="states")
+    assert_same(without(payload, "seconds", "key", "models", "max_loops", "states"),
+                without(expected, "seconds", "states"), rtol=1e-9)
+    assert payload["max_loops"] == 5
+    for k, (outline, state) in enumerate(zip(outlines, catalog.states, strict=True)):
+        full = folded_outline(state.configuration, 0)
+        assert 100 <= len(outline) <= 400 < len(full), (k, len(outline))
+        assert outline[0] == outline[-1]
+        step = (len(full) - 1) // (len(outline) - 1)
+        np.testing.assert_allclose(np.array(outline), np.vstack([full[:-1:step], full[:1]]), rtol=0, atol=1e-6)
+
+
+STATES_INVALID = [(change, message) for change, message in INVALID if change != {"sides": 5}]
+
+
+@pytest.mark.parametrize("change, message", STATES_INVALID,
+                         ids=[next(iter(c)) + "=" + str(next(iter(c.values()))) for c, _ in STATES_INVALID])
+def test_an_invalid_design_is_refused_by_the_catalog_with_the_apis_message(client, change, message):
+    """The same 422 and message as a fold's; no job starts."""
+    before = client.get("/api/status").json()["jobs"]
+    response = post_json(client, "/api/stable-states", {"design": {**DESIGN, **change}})
+    assert response.status_code == 422
+    assert response.json()["error"] == message()
+    assert response.json()["error"] == post_json(client, "/api/fold", {"design": {**DESIGN, **change}}).json()["error"]
+    assert client.get("/api/status").json()["jobs"] == before
+
+
+def test_catalog_requests_are_validated(client):
+    loops = post_json(client, "/api/stable-states", {"design": DESIGN, "max_loops": 12})
+    assert loops.status_code == 422
+    assert loops.json()["error"] == ("max_loops 12 is not allowed: the full-ring model's seeds have an integer "
+                                     "number of loops in [1, 9]")
+    with pytest.raises(ModelNotApplicable) as info:
+        check_applicable(_ring(sides=5), "rod")
+    rod = post_json(client, "/api/stable-states", {"design": {**DESIGN, "sides": 5}, "model": "rod"})
+    assert rod.status_code == 422 and rod.json()["error"] == info.value.advice("search with model 'auto' or 'der'")
+    unknown = post_json(client, "/api/stable-states", {"design": DESIGN, "nodes": 100})
+    assert unknown.status_code == 422 and unknown.json()["error"] == "unknown field 'nodes'"
+    assert client.post("/api/stable-states", content=json.dumps({"design": DESIGN}),
+                       headers={"Content-Type": "text/plain"}).status_code == 415
+    assert client.get("/api/stable-states/not-a-key").status_code == 404
+    missing = client.get("/api/stable-states/" + "0" * 20)
+    assert missing.status_code == 404 and "start it again with POST /api/stable-states" in missing.json()["error"]
+    # a fold's key is no catalog's
+    fold_key = fold_via_api(client, DESIGN)["key"]
+    assert client.get(f"/api/stable-states/{fold_key}").status_code == 404
+
+
+@pytest.mark.slow
+def test_catalog_jobs_share_the_bounded_queue_and_cancel():
+    """One slot, one waiting place: a waiting catalog leaves the line when cancelled, a fold
+    job beyond the bound is 429, a running catalog's worker process is terminated."""
+    hexagon = {**DESIGN, "curvature": -1.0}
+    with client_for(max_running_jobs=1, max_waiting_jobs=1, warm=False) as client:
+        first = post_json(client, "/api/stable-states", {"design": hexagon}).json()
+        second = post_json(client, "/api/stable-states", {"design": CIRCLE}).json()
+        assert first["kind"] == second["kind"] == "states"
+        assert second["state"] == "queued" and second["position"] == 1 and second["progress"] == 0.0
+        full = post_json(client, "/api/jobs", {"design": DESIGN, "model": "der"})
+        assert full.status_code == 429 and full.json()["error"].startswith("the job queue is full (1 running, 1 "
+                                                                             "waiting)")
+        joined = post_json(client, "/api/stable-states", {"design": CIRCLE})
+        assert joined.status_code == 202 and joined.json()["id"] == second["id"]  # the same design joins its job
+        cancelled = client.delete(f"/api/jobs/{second['id']}").json()
+        assert cancelled["state"] == "cancelled" and cancelled["key"] is None
+        running, _ = wait_for(client, first["id"], ("running", "done", "failed"))
+        assert running["state"] == "running" and running["progress"] is None
+        job = client.app.state.jobs.get(first["id"])
+        deadline = time.monotonic() + 60
+        while (job._pool is None or not job._pool._processes) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        pids = list(job._pool._processes)
+        assert pids
+        # past the worker's start (spawn and imports, about 2 s) into the catalog's own work
+        # (about 9 s for this hexagon): the cancel stops a computation, not a process starting
+        time.sleep(3.0)
+        assert client.get(f"/api/jobs/{first['id']}").json()["state"] == "running"
+        stopped = client.delete(f"/api/jobs/{first['id']}").json()
+        assert stopped["state"] == "cancelled" and stopped["key"] is None and stopped["result"] is None
+        for pid in pids:
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)  # terminated and reaped
+        key = _states_specs(hexagon).key
+        assert first["key"] is None and client.get(f"/api/stable-states/{key}").status_code == 404
+        assert client.app.state.cache.stats()["pinned"] == 0  # nothing stored of either catalog
+        assert client.get("/api/status").json()["jobs"]["running"] == 0
+        assert post_json(client, "/api/jobs", {"design": DESIGN, "model": "der"}).status_code == 202  # room again

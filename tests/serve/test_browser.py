@@ -1,16 +1,19 @@
 """The designer in headless Chromium: the page refolds to ``ringfold fold``'s numbers, its 3D
 view follows the theta slider, a full-ring job shows progress and finishes, a bad ring file
-shows the API's error, and the page logs no error and asks nothing of any other machine.
+shows the API's error, the stable-states panel lists and draws the API's catalog, and the
+page logs no error and asks nothing of any other machine.
 
 The server is ``ringfold serve --port 0`` in a subprocess; Chromium is Debian's
 (``/usr/bin/chromium``), driven with playwright-core-style launch options as in
-``tests/reports/test_report.py``. The last state of the first test is saved as the
-documentation's screenshot (``docs/_static/serve.png``).
+``tests/reports/test_report.py``. The last state of the first test is saved as a
+screenshot; with ``RINGFOLD_DOCS_SCREENSHOT=1`` it becomes the documentation's
+(``docs/_static/serve.png``).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -25,7 +28,9 @@ from ringfold.serve.designs import Design, fold_specs
 from .common import BAD_RING_FILE, CSV_RTOL, RTOL, STADIUM, ServerProcess, assert_same, cli_fold, without
 
 CHROMIUM = Path("/usr/bin/chromium")
-SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "_static" / "serve.png"
+#: Where the screenshot goes: the documentation's copy only when RINGFOLD_DOCS_SCREENSHOT is set
+#: (a test run never rewrites a tracked file), else the test's temporary folder.
+DOCS_SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "_static" / "serve.png"
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not CHROMIUM.exists(),
@@ -132,7 +137,7 @@ def test_the_curvature_slider_refolds_to_the_numbers_of_ringfold_fold(server, br
     assert before["fold"]["curves"]["moment_bar"] != curves["moment_bar"]
     assert before["summary"]["packing_ratio"] != pytest.approx(shown["summary"]["packing_ratio"], rel=1e-3)
     assert len(session.js("() => ringfoldPage.timings")) >= 2
-    assert page.locator("#stable-states-button").is_disabled()  # a placeholder until the catalog is shown
+    assert page.locator("#stable-states-button").is_enabled()  # the catalog is offered
 
     # the 3D view follows the theta slider
     view = session.js("() => ringfoldPage.analysis.view")
@@ -146,8 +151,10 @@ def test_the_curvature_slider_refolds_to_the_numbers_of_ringfold_fold(server, br
     assert drawn[2] != view["frames"][last][0][2]
     assert page.locator("#theta-value").inner_text().startswith(f"θ = {round(np.degrees(view['thetas'][20]))}°")
     page.wait_for_timeout(300)  # let WebGL draw the frame before the screenshot
-    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT))
+    screenshot = DOCS_SCREENSHOT if os.environ.get("RINGFOLD_DOCS_SCREENSHOT") else tmp_path / "serve.png"
+    screenshot.parent.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(screenshot))
+    assert screenshot.stat().st_size > 10_000
 
     # the link restores the design (and the server answers it from its cache)
     assert shown["share"].startswith(server.url + "?")
@@ -220,3 +227,92 @@ def test_an_invalid_ring_file_shows_the_apis_error_and_the_page_keeps_working(se
     assert session.js("() => ringfoldPage.analysis.summary.status") == "completed"
     assert "ring=" in page.locator("#share-url").input_value()  # the link carries the ring file
     session.assert_clean(expected_failures=("/api/ring-file",))
+
+
+def _post_json(server: ServerProcess, path: str, payload: dict) -> tuple[int, dict]:
+    import urllib.error
+    import urllib.request
+
+    request = urllib.request.Request(server.url + path.lstrip("/"), data=json.dumps(payload).encode(),
+                                     headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(request, timeout=30) as response:
+            return response.status, json.loads(response.read())
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read())
+
+
+def test_the_stable_states_panel_lists_and_draws_the_circles_catalog(server, browser):
+    """The circle's catalog from the panel's button: as many rows and plots as the API's
+    states, each row the API's numbers, stable outlines solid and unstable ones dashed; an
+    invalid design then shows the API's error in the panel and the page keeps working."""
+    session = Session(browser, server.url)
+    page = session.page
+    page.select_option("#family", "circle")
+    session.wait_for_analysis("p.design.family === 'circle'")
+    assert page.locator("#stable-states").get_attribute("aria-disabled") == "false"
+    page.click("#stable-states-button")
+    page.wait_for_function("() => ['queued', 'running'].includes("
+                           "document.getElementById('stable-states-status').dataset.state)")
+    assert page.locator("#stable-states-cancel").is_enabled() and page.locator("#stable-states-button").is_disabled()
+    # the page marks the panel with the catalog's key once every plot is drawn
+    page.wait_for_function("() => window.ringfoldPage.states !== null && "
+                           "document.getElementById('stable-states').dataset.key === window.ringfoldPage.states.key",
+                           timeout=120_000)
+    # the API's catalog of the same design (cached by design: a finished job at once)
+    design = session.js("() => ringfoldPage.design")
+    code, job = _post_json(server, "/api/stable-states", {"design": design})
+    assert code == 202 and job["state"] == "done" and job["message"] == "already computed"
+    catalog = server.get_json(job["result"])
+    assert session.js("() => ringfoldPage.states.key") == catalog["key"]
+    rows = session.js("""() => Array.from(document.querySelectorAll('#stable-states-table tbody tr')).map(r => ({
+        index: Number(r.dataset.index), stability: r.dataset.stability, energy: JSON.parse(r.dataset.energy),
+        cells: Array.from(r.cells).map(c => c.textContent)}))""")
+    assert len(catalog["states"]) >= 3 and len(rows) == len(catalog["states"])
+    for row, state in zip(rows, catalog["states"], strict=True):
+        assert (row["index"], row["stability"], row["energy"]) == (state["index"], state["stability"],
+                                                                   state["energy_bar"])
+        shape = "non-planar" if state["loops"] is None else f"{state['loops']} loop" + ("" if state["loops"] == 1
+                                                                                        else "s")
+        assert row["cells"][1:3] == [shape, state["stability"]]
+    assert any(r["cells"][1:3] == ["3 loops", "stable"] for r in rows)
+    plots = session.js("""() => Array.from(document.querySelectorAll('#stable-states-plots .state-plot')).map(d => ({
+        stability: d.dataset.stability, dash: d.data[0].line.dash, x: d.data[0].x, y: d.data[0].y}))""")
+    assert len(plots) == len(catalog["states"])
+    dashes = {"stable": "solid", "unstable": "dash", "undecided": "dot"}
+    for plot, state in zip(plots, catalog["states"], strict=True):
+        assert plot["stability"] == state["stability"] and plot["dash"] == dashes[state["stability"]]
+        assert [[x, y] for x, y in zip(plot["x"], plot["y"], strict=True)] == state["outline"]
+    assert {p["dash"] for p in plots} >= {"solid", "dash"}
+    assert page.locator("#stable-states-status").get_attribute("data-state") == "done"
+    assert page.locator("#stable-states-button").is_enabled() and page.locator("#stable-states-cancel").is_disabled()
+    assert not page.locator("#stable-states-error").is_visible()
+
+    # an invalid design: the API's message in the panel, the list kept (marked stale), the page working
+    page.locator("#thickness").fill("50")
+    page.wait_for_function("() => !document.getElementById('message').hidden")
+    assert page.locator("#stable-states").get_attribute("data-stale") == "true"
+    page.click("#stable-states-button")
+    page.wait_for_function("() => !document.getElementById('stable-states-error').hidden")
+    # the page keeps h / t: the height follows the thickness
+    aspect = design["height"] / design["thickness"]
+    code, refused = _post_json(server, "/api/stable-states",
+                               {"design": {**design, "thickness": 50.0, "height": round(50.0 * aspect, 9)}})
+    assert code == 422 and page.locator("#stable-states-error").inner_text() == refused["error"]
+    assert page.locator("#stable-states-table tbody tr").count() == len(catalog["states"])
+    assert page.locator("#stable-states-button").is_enabled()
+    page.locator("#thickness").fill(str(design["thickness"]))
+    session.wait_for_analysis(f"p.design.thickness === {design['thickness']}")
+    assert page.locator("#stable-states").get_attribute("data-stale") == "false"
+
+    # another design's search, cancelled while it runs: the shown list stays, the button comes back
+    page.locator("#R0").fill("150")
+    session.wait_for_analysis("p.design.R0 === 150")
+    page.click("#stable-states-button")
+    page.wait_for_function("() => document.getElementById('stable-states-status').dataset.state === 'running'")
+    page.click("#stable-states-cancel")
+    page.wait_for_function("() => document.getElementById('stable-states-status').dataset.state === 'cancelled'")
+    assert page.locator("#stable-states-button").is_enabled() and page.locator("#stable-states-cancel").is_disabled()
+    assert session.js("() => ringfoldPage.states.key") == catalog["key"]
+    assert page.locator("#stable-states").get_attribute("data-stale") == "true"
+    session.assert_clean(expected_failures=("/api/fold", "/api/stable-states"))

@@ -5,9 +5,10 @@ with uvicorn), :mod:`~ringfold.serve.designs` (requests to specifications, throu
 same builders and checks as the command line), :mod:`~ringfold.serve.live` (rod refolds
 off the event loop, superseded requests dropped), :mod:`~ringfold.serve.cache` (the LRU
 results cache), :mod:`~ringfold.serve.jobs` and :mod:`~ringfold.serve.worker` (full-ring
-folds in worker processes: a bounded queue, progress, cancellation),
-:mod:`~ringfold.serve.payloads` (JSON and files of a stored fold) and ``page/`` (the
-static page: HTML, JavaScript, CSS; plotly.js comes from the installed ``plotly``).
+folds and stable-state catalogs in worker processes: a bounded queue, progress,
+cancellation), :mod:`~ringfold.serve.payloads` (JSON and files of a stored fold, the
+page's view of a catalog) and ``page/`` (the static page: HTML, JavaScript, CSS; plotly.js
+comes from the installed ``plotly``).
 
 Importing this package imports nothing of the web framework: job worker processes
 import :mod:`ringfold.serve.worker` alone. ``create_app`` and ``ServeSettings`` are

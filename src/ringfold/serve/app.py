@@ -3,8 +3,9 @@
 Contract: :func:`create_app` builds the ASGI application, a thin layer over the Python
 API through :mod:`ringfold.serve.designs` (requests to specifications),
 :mod:`ringfold.serve.live` (rod refolds on a thread pool, superseded requests dropped,
-an LRU results cache), :mod:`ringfold.serve.jobs` (full-ring folds in worker processes,
-a bounded queue) and :mod:`ringfold.serve.payloads` (JSON and files of a stored fold).
+an LRU results cache), :mod:`ringfold.serve.jobs` (full-ring folds and stable-state
+catalogs in worker processes, a bounded queue) and :mod:`ringfold.serve.payloads` (JSON
+and files of a stored fold, the page's view of a catalog).
 :func:`bind` and :func:`serve` run it with uvicorn on a socket bound beforehand (so the
 address, port 0 included, is known before the server starts).
 
@@ -27,11 +28,27 @@ GET       ``/api/results/{key}/files/{name}`` downloads: ``summary.json``, ``cur
                                               snapshots,report}.png`` (made in memory)
 POST      ``/api/ring-file``                  an uploaded ring file (JSON bytes, at most
                                               ``MAX_INPUT_BYTES``): its ring, or 413/422
-POST      ``/api/jobs``                       start a job (``JobRequest``); 429 when full
-GET       ``/api/jobs/{id}``                  state, progress, place in line
-DELETE    ``/api/jobs/{id}``                  cancel
-GET       ``/api/stable-states``              501 until ``ringfold.states`` exists
+POST      ``/api/jobs``                       start a fold job (``JobRequest``); 429 when full
+GET       ``/api/jobs/{id}``                  state, progress, place in line, ``result`` path
+DELETE    ``/api/jobs/{id}``                  cancel (a fold or a catalog)
+POST      ``/api/stable-states``              start the stable-state catalog of a design as a
+                                              job (``StatesRequest``: ``design``, ``model``
+                                              auto/rod/der, ``max_loops``): 202 and the job,
+                                              the same queue (429 when full), ``kind``
+                                              ``"states"``, ``progress`` ``null`` while it runs;
+                                              422 for a design a fold refuses (same message);
+                                              501 without ``ringfold.states``
+GET       ``/api/stable-states/{key}``        a finished catalog: ``StateCatalog.to_dict()``
+                                              with ``key``, ``models``, ``max_loops`` and each
+                                              state's ``outline`` (``[[u, v], ...]`` in ``R0``,
+                                              at most 400 points); 404 once evicted
+GET       ``/api/stable-states``              405 (``Allow: POST``): a catalog takes seconds,
+                                              so it is started with POST and fetched by key
 ========  ==================================  ================================================
+
+A job's result is where its ``result`` field says once ``state`` is ``done``
+(``/api/results/{key}`` for a fold, ``/api/stable-states/{key}`` for a catalog); a catalog
+is cached under its design's key like a fold, so asking again is a finished job at once.
 
 Safe by default: bodies are read with a size limit before parsing and must be
 ``application/json`` (so a foreign web page cannot post to the server without a CORS
@@ -61,9 +78,9 @@ from starlette.middleware.trustedhost import TrustedHostMiddleware
 from .._version import __version__
 from ..limits import MAX_INPUT_BYTES
 from ..results import Model
-from .cache import ResultCache, StoredFold
-from .designs import (LIVE_MAX_SECONDS, DesignError, FoldRequest, JobRequest, contact_available, fold_specs,
-                      job_options, parse_model, parse_ring_file, slider_range)
+from .cache import ResultCache, StoredFold, StoredStates
+from .designs import (LIVE_MAX_SECONDS, DesignError, FoldRequest, JobRequest, StatesRequest, contact_available,
+                      fold_specs, job_options, parse_model, parse_ring_file, slider_range, states_specs)
 from .jobs import JobQueue, QueueFull
 from .live import LiveFolder, Superseded
 from .payloads import DOWNLOADS, download
@@ -98,9 +115,9 @@ class ServeSettings:
     live_workers : int
         Threads refolding at once (see :class:`~ringfold.serve.live.LiveFolder`).
     max_running_jobs, max_waiting_jobs : int
-        The job queue's bounds (beyond: HTTP 429).
+        The job queue's bounds, folds and catalogs together (beyond: HTTP 429).
     cache_size, pinned_size : int
-        Live folds and job results kept in memory.
+        Live folds and job results (folds and catalogs) kept in memory.
     live_max_seconds : float
         Refuse live refolds estimated to take longer (the page offers a job).
     warm : bool
@@ -120,11 +137,11 @@ class ServeSettings:
 
 
 class ApiError(Exception):
-    """An HTTP error with a message for the page."""
+    """An HTTP error with a message for the page (``headers``: extra response headers, e.g. ``Allow``)."""
 
-    def __init__(self, status: int, message: str, **extra):
+    def __init__(self, status: int, message: str, headers: dict[str, str] | None = None, **extra):
         super().__init__(message)
-        self.status, self.message, self.extra = status, message, extra
+        self.status, self.message, self.extra, self.headers = status, message, extra, headers
 
 
 def _page_files():
@@ -209,7 +226,7 @@ def create_app(settings: ServeSettings | None = None) -> FastAPI:
 
     @app.exception_handler(ApiError)
     async def api_error(request: Request, exc: ApiError):
-        return JSONResponse({"error": exc.message, **exc.extra}, status_code=exc.status)
+        return JSONResponse({"error": exc.message, **exc.extra}, status_code=exc.status, headers=exc.headers)
 
     @app.exception_handler(DesignError)
     async def design_error(request: Request, exc: DesignError):
@@ -260,10 +277,9 @@ def create_app(settings: ServeSettings | None = None) -> FastAPI:
         return {"version": __version__, "warm": live.warm.is_set(), "warm_seconds": live.warm_seconds,
                 "warm_error": live.warm_error, "jobs": jobs.stats(), "cache": cache.stats(),
                 "folded": live.folded, "superseded": live.superseded,
-                # the stable-states panel stays a disabled placeholder until the designer calls
-                # the catalog (then "stable_states" becomes true); "states_catalog" says whether
-                # ringfold.states is installed
-                "features": {"stable_states": False, "states_catalog": states_available(),
+                # "stable_states": the page's panel runs catalogs (POST /api/stable-states);
+                # "states_catalog": whether ringfold.states is installed (the panel needs it)
+                "features": {"stable_states": states_available(), "states_catalog": states_available(),
                              "contact": contact_available()},
                 "limits": {"max_input_bytes": MAX_INPUT_BYTES, "live_max_seconds": settings.live_max_seconds}}
 
@@ -279,6 +295,8 @@ def create_app(settings: ServeSettings | None = None) -> FastAPI:
     def stored_or_404(key: str) -> StoredFold:
         """The stored fold under ``key``, or a 404 that says to fold again."""
         stored = cache.get(key)
+        if isinstance(stored, StoredStates):
+            raise ApiError(404, f"{key!r} is a stable-state catalog, not a fold: GET /api/stable-states/{key}")
         if stored is None:
             raise ApiError(404, f"no fold is stored under {key!r} (evicted from the cache, or never folded): "
                                 "fold the design again")
@@ -368,15 +386,42 @@ def create_app(settings: ServeSettings | None = None) -> FastAPI:
         job = await jobs.cancel(job_or_404(job_id))
         return jobs.describe(job)
 
-    # --- stable states (not yet) ------------------------------------------------------
+    # --- stable states ----------------------------------------------------------------
+
+    def states_or_501() -> None:
+        if not states_available():
+            raise ApiError(501, "the stable-state catalog (ringfold.states) is not part of this installation")
+
+    @app.post("/api/stable-states", status_code=202)
+    async def submit_states(request: Request):
+        """Start the stable-state catalog of a design as a job (a ``StatesRequest``); 429 when the queue is full."""
+        states_or_501()
+        body = _text(await read_body(request, MAX_REQUEST_BYTES, "a stable-states request"), "a stable-states request")
+        states_request = parse_model(StatesRequest, body, "the stable-states request")
+        specs = await asyncio.to_thread(states_specs, states_request)
+        try:
+            job = jobs.submit(specs)
+        except QueueFull as exc:
+            raise ApiError(429, str(exc)) from None
+        return jobs.describe(job)
 
     @app.get("/api/stable-states")
-    async def stable_states():
-        """The ring's stable states: not yet (501)."""
-        if not states_available():
-            raise ApiError(501, "the stable-state catalog (ringfold.states) is not part of this installation yet; "
-                                "the designer's stable-states panel opens once it lands")
-        raise ApiError(501, "ringfold.states is installed, but the designer does not show its stable states yet")
+    async def stable_states_how():
+        """405: a catalog is started with POST (it takes seconds) and fetched by its key."""
+        states_or_501()
+        raise ApiError(405, "a stable-state catalog takes seconds: start it with POST /api/stable-states (a JSON "
+                            "body {\"design\": ...}), follow the job at /api/jobs/{id}, then GET the path in its "
+                            "'result' field (/api/stable-states/{key})", headers={"Allow": "POST"})
+
+    @app.get("/api/stable-states/{key}")
+    async def stable_states_result(key: str):
+        """A finished catalog: its ``to_dict()`` with every state's outline."""
+        _check_key(key)
+        stored = cache.get(key)
+        if not isinstance(stored, StoredStates):
+            raise ApiError(404, f"no stable-state catalog is stored under {key!r} (evicted from the cache, never "
+                                "computed, or a fold's key): start it again with POST /api/stable-states")
+        return Response(await asyncio.to_thread(stored.payload_json), media_type="application/json")
 
     return app
 

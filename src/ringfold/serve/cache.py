@@ -1,4 +1,4 @@
-"""The designer's results cache: computed folds by the key of their specifications (LRU).
+"""The designer's results cache: computed folds and state catalogs by the key of their specifications (LRU).
 
 Contract: :class:`ResultCache` maps :attr:`ringfold.serve.designs.FoldSpecs.key` (a hash
 of every specification and of the numerics' revision, :func:`ringfold.io.spec_key`) to a
@@ -6,7 +6,10 @@ of every specification and of the numerics' revision, :func:`ringfold.io.spec_ke
 from the event loop and the worker threads at once. A :class:`StoredFold` computes its
 payloads (:mod:`ringfold.serve.payloads`) once, on first request, so returning to a
 design costs nothing. Folds finished by jobs can be pinned (:meth:`ResultCache.pin`):
-they outlive the eviction of live refolds, up to their own bound.
+they outlive the eviction of live refolds, up to their own bound. State catalogs (jobs
+too) are pinned as :class:`StoredStates`, under the key of
+:class:`~ringfold.serve.designs.StatesSpecs` (never equal to a fold's), among the same
+bounded pinned entries.
 
 What this module does not do: fold, or persist anything (the cache lives in memory and
 dies with the server).
@@ -19,9 +22,9 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 from ..results import FoldResult
-from .designs import FoldSpecs
+from .designs import FoldSpecs, StatesSpecs
 
-__all__ = ["ResultCache", "StoredFold"]
+__all__ = ["ResultCache", "Stored", "StoredFold", "StoredStates"]
 
 
 @dataclass
@@ -76,8 +79,43 @@ class StoredFold:
             return self._analysis_json
 
 
+@dataclass
+class StoredStates:
+    """One computed state catalog as the page receives it.
+
+    Attributes
+    ----------
+    key : str
+        :attr:`StatesSpecs.key`.
+    specs : StatesSpecs
+    payload : dict
+        :func:`ringfold.serve.payloads.states_payload` (JSON-ready).
+    """
+
+    key: str
+    specs: StatesSpecs
+    payload: dict
+    _json: bytes | None = field(default=None, repr=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    def payload_json(self) -> bytes:
+        """The payload with the key and the models, as JSON bytes (memoized)."""
+        import json
+
+        with self._lock:
+            if self._json is None:
+                document = {"key": self.key, "models": [m.value for m in self.specs.models],
+                            "max_loops": self.specs.max_loops, **self.payload}
+                self._json = json.dumps(document, allow_nan=False, separators=(",", ":")).encode()
+            return self._json
+
+
+#: What the cache holds.
+Stored = StoredFold | StoredStates
+
+
 class ResultCache:
-    """Least-recently-used map of spec keys to :class:`StoredFold` (thread-safe).
+    """Least-recently-used map of spec keys to :class:`StoredFold` and :class:`StoredStates` (thread-safe).
 
     Parameters
     ----------
@@ -92,14 +130,14 @@ class ResultCache:
             raise ValueError(f"cache capacities must be >= 1, got {capacity} and {pinned_capacity}")
         self.capacity = capacity
         self.pinned_capacity = pinned_capacity
-        self._live: OrderedDict[str, StoredFold] = OrderedDict()
-        self._pinned: OrderedDict[str, StoredFold] = OrderedDict()
+        self._live: OrderedDict[str, Stored] = OrderedDict()
+        self._pinned: OrderedDict[str, Stored] = OrderedDict()
         self._lock = threading.Lock()
         self.hits = 0
         self.misses = 0
 
-    def get(self, key: str) -> StoredFold | None:
-        """The fold stored under ``key`` (and mark it recently used), or ``None``."""
+    def get(self, key: str) -> Stored | None:
+        """The fold or catalog stored under ``key`` (and mark it recently used), or ``None``."""
         with self._lock:
             for store in (self._pinned, self._live):
                 if key in store:
@@ -120,8 +158,8 @@ class ResultCache:
                 self._live.popitem(last=False)
             return stored
 
-    def pin(self, stored: StoredFold) -> StoredFold:
-        """Store ``stored`` among the pinned folds (a job's result)."""
+    def pin(self, stored: Stored) -> Stored:
+        """Store ``stored`` among the pinned entries (a job's result: a fold or a catalog)."""
         with self._lock:
             self._live.pop(stored.key, None)
             self._pinned[stored.key] = stored

@@ -8,7 +8,11 @@ the command line (lengths in mm, ``E`` in GPa; the same names and defaults as
 :func:`fold_specs` turns a design into SI specifications through
 :func:`ringfold.specs.build_ring`, :func:`ringfold.specs.check_validity`,
 :func:`ringfold.fold.check_applicable` and :func:`ringfold.fold.check_cost`, so every
-refusal carries the message of the Python API. :func:`parse_ring_file` reads an
+refusal carries the message of the Python API. :class:`StatesRequest` asks for the
+stable-state catalog of a design (:func:`ringfold.states.catalog.state_catalog`) and
+:func:`states_specs` checks it the same way (the full-ring model of the catalog's mesh
+must be admissible and affordable) into :class:`StatesSpecs`, keyed like a fold.
+:func:`parse_ring_file` reads an
 uploaded ring file from bytes (size-limited, then :func:`ringfold.limits.parse_json`
 and :func:`ringfold.ring_file.ring_from_dict`); nothing a client sends is ever used as a
 file path. :func:`slider_range` gives the curvature slider's ends: the admissible range
@@ -39,9 +43,9 @@ from ..results import Loading, Model
 from ..section import Material, Section
 from ..units import GPA, MM
 
-__all__ = ["CURVATURE_STEP", "LIVE_MAX_SECONDS", "MAX_NODES", "MAX_SIDES", "Design", "DesignError", "FoldRequest",
-           "FoldSpecs", "JobRequest", "contact_available", "fold_specs", "job_options", "parse_model",
-           "parse_ring_file", "slider_range", "validation_message"]
+__all__ = ["CURVATURE_STEP", "LIVE_MAX_SECONDS", "MAX_LOOPS_RANGE", "MAX_NODES", "MAX_SIDES", "Design", "DesignError",
+           "FoldRequest", "FoldSpecs", "JobRequest", "StatesRequest", "StatesSpecs", "contact_available", "fold_specs",
+           "job_options", "parse_model", "parse_ring_file", "slider_range", "states_specs", "validation_message"]
 
 #: Largest polygon: each side is a piece of the ring's chain, like the pieces of a ring
 #: file (:data:`ringfold.limits.MAX_CHAIN_PIECES`). The cost check refuses large ones
@@ -54,6 +58,10 @@ MAX_NODES = 20_000
 #: A live refold whose estimated time (:func:`ringfold.fold.estimate_cost`) exceeds this
 #: (s) is refused: it would freeze the slider; the page offers to run it as a job.
 LIVE_MAX_SECONDS = 2.0
+
+#: Largest loop count of the full-ring model's seeds a catalog may ask for (as
+#: ``ringfold states --max-loops``).
+MAX_LOOPS_RANGE = (1, 9)
 
 #: Step of the curvature slider (its ends are the admissible range rounded inward to it).
 CURVATURE_STEP = 1e-3
@@ -186,6 +194,31 @@ class JobRequest(BaseModel):
         return self
 
 
+class StatesRequest(BaseModel):
+    """The stable-state catalog of ``design`` (:func:`ringfold.states.catalog.state_catalog`), run as a job.
+
+    ``model`` chooses the searching models as ``ringfold states --model`` does: ``auto``
+    (those that apply to the ring, rod first), ``rod`` (the symmetric rod model's branches
+    only: symmetric rings) or ``der`` (the full-ring model only).
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    design: Design = Field(default_factory=Design)
+    model: Literal["auto", "rod", "der"] = "auto"
+    max_loops: int = Field(5, description=f"largest loop count of the full-ring model's seeds, "
+                                          f"{MAX_LOOPS_RANGE[0]} to {MAX_LOOPS_RANGE[1]}")
+
+    @field_validator("max_loops")
+    @classmethod
+    def _loops_in_range(cls, value: int) -> int:
+        low, high = MAX_LOOPS_RANGE
+        if not low <= value <= high:
+            raise ValueError(f"max_loops {value} is not allowed: the full-ring model's seeds have an integer number of "
+                             f"loops in [{low}, {high}]")
+        return value
+
+
 def contact_available() -> bool:
     """Whether the installed full-ring model takes self-contact (``DEROptions.contact``)."""
     from ..der.options import DEROptions
@@ -210,6 +243,28 @@ class FoldSpecs:
         from ..io import spec_key
 
         return spec_key(self.ring, self.section, self.material, self.loading, self.model, self.options)
+
+
+@dataclass(frozen=True)
+class StatesSpecs:
+    """The SI specifications of one state catalog, and the key the results cache knows it by."""
+
+    ring: Ring
+    section: Section
+    material: Material
+    models: tuple[Model, ...]
+    max_loops: int = 5
+
+    @cached_property
+    def key(self) -> str:
+        """:func:`ringfold.io.spec_key` of every specification (distinct from any fold's key)."""
+        from ..io import spec_key
+
+        return spec_key("state catalog", self.ring, self.section, self.material, self.models, self.max_loops)
+
+    def arguments(self) -> tuple:
+        """``(ring, section, material, models, max_loops)``: what the job's worker process receives."""
+        return self.ring, self.section, self.material, self.models, self.max_loops
 
 
 def _ring(design: Design) -> Ring:
@@ -268,6 +323,38 @@ def fold_specs(design: Design, model: Model | str = Model.ROD, options: ModelOpt
     except ProblemTooLarge as exc:
         raise DesignError(str(exc), hint=too_slow_hint) from None
     return FoldSpecs(ring, section, material, model, options)
+
+
+def states_specs(request: StatesRequest) -> StatesSpecs:
+    """The specifications of a catalog request, checked as a fold of its full-ring mesh is.
+
+    The design goes through :func:`fold_specs` with the full-ring model at the catalog's
+    mesh (:data:`ringfold.states.der.STATE_NODES` per layer), so a design is refused with
+    the same messages as a fold, and a ring too large for the full-ring model is refused
+    before any work. The models are those of ``ringfold states --model``: ``auto`` the
+    applicable ones (:func:`ringfold.fold.applicable_models`), ``rod`` refused for a ring
+    without two mirror axes with the API's reason.
+
+    Raises
+    ------
+    DesignError
+    """
+    from ..der.options import DEROptions
+    from ..fold import applicable_models
+    from ..states.der import STATE_NODES
+
+    design = request.design
+    layers = design.layers if design.family == "polygon" else 1
+    specs = fold_specs(design, Model.DER, DEROptions(nodes=STATE_NODES * layers))
+    if request.model == "auto":
+        models = tuple(m for m in applicable_models(specs.ring) if m in (Model.ROD, Model.DER))
+    else:
+        models = (Model(request.model),)
+        try:
+            check_applicable(specs.ring, models[0])
+        except ModelNotApplicable as exc:
+            raise DesignError(exc.advice("search with model 'auto' or 'der'")) from None
+    return StatesSpecs(specs.ring, specs.section, specs.material, models, request.max_loops)
 
 
 def job_options(request: JobRequest) -> ModelOptions:

@@ -1,17 +1,22 @@
-"""Jobs: full-ring (and slow rod) folds in worker processes, a bounded queue, progress, cancel.
+"""Jobs: full-ring (and slow rod) folds and state catalogs in worker processes, a bounded queue, progress, cancel.
 
-Contract: :class:`JobQueue` runs at most ``max_running`` folds at once and keeps at most
+Contract: :class:`JobQueue` runs at most ``max_running`` jobs at once and keeps at most
 ``max_waiting`` more waiting; a submission beyond that is refused with
 :class:`QueueFull` (the server answers HTTP 429), so a flood of requests cannot exhaust
-the machine. Each running job has its own worker process
+the machine. A job is a fold (:class:`~ringfold.serve.designs.FoldSpecs`) or a state
+catalog (:class:`~ringfold.serve.designs.StatesSpecs`); both kinds share the queue and
+its bounds. Each running job has its own worker process
 (:func:`ringfold.workers.process_pool`: it dies with the server and ignores Ctrl-C) that
 folds with the API (:func:`ringfold.serve.worker.run_fold_job`) and reports the fraction
-of ``theta_end`` reached through a small shared-memory block. Cancelling a waiting job
-removes it; cancelling a running one terminates its process at once
+of ``theta_end`` reached through a small shared-memory block, or computes the catalog
+(:func:`ringfold.serve.worker.run_states_job`; the catalog reports no progress, so a
+running catalog's ``progress`` is ``None``: queued, running, done). Cancelling a waiting
+job removes it; cancelling a running one terminates its process at once
 (:func:`terminate_worker`). A finished fold is pinned in the
 :class:`~ringfold.serve.cache.ResultCache` under its spec key, where the page and the
-downloads find it. A submission whose specifications are already running or waiting
-joins that job; one already folded is a finished job at once.
+downloads find it; a finished catalog as a :class:`~ringfold.serve.cache.StoredStates`.
+A submission whose specifications are already running or waiting joins that job; one
+already computed is a finished job at once.
 
 Jobs live in memory: they are lost when the server stops (its worker processes with
 them). The queue must be used from one event loop.
@@ -30,10 +35,10 @@ from dataclasses import dataclass, field
 from multiprocessing import shared_memory
 
 from ..workers import process_pool, stop_pool
-from .cache import ResultCache, StoredFold
-from .designs import FoldSpecs
+from .cache import ResultCache, StoredFold, StoredStates
+from .designs import FoldSpecs, StatesSpecs
 from .payloads import notes_of
-from .worker import PROGRESS_BYTES, read_progress, run_fold_job
+from .worker import PROGRESS_BYTES, read_progress, run_fold_job, run_states_job
 
 __all__ = ["Job", "JobQueue", "JobState", "QueueFull", "terminate_worker"]
 
@@ -65,8 +70,8 @@ class JobState(enum.StrEnum):
 
     QUEUED = "queued"        # waiting for a free slot
     RUNNING = "running"      # folding in its worker process
-    DONE = "done"            # folded (the result's own status says whether the path reached theta_end)
-    FAILED = "failed"        # the fold raised, or its worker died
+    DONE = "done"            # folded (the result's own status says whether the path reached theta_end), or catalogued
+    FAILED = "failed"        # the fold or catalog raised, or its worker died
     CANCELLED = "cancelled"  # cancelled by a page (or by the server's shutdown)
 
     @property
@@ -80,22 +85,23 @@ class QueueFull(Exception):
 
 @dataclass(eq=False)
 class Job:
-    """One fold run as a job.
+    """One fold or state catalog run as a job.
 
     Attributes
     ----------
     id : str
         Unguessable id (the page's handle to poll and cancel it).
-    specs : FoldSpecs
+    specs : FoldSpecs or StatesSpecs
+        A fold's or a catalog's specifications (:attr:`kind`).
     nodes : int or None
         The nodes the request asked for (the mesh may need more: reported in the notes).
     state : JobState
     message : str
-        Why it failed, or the fold's own message once done.
+        Why it failed, or the fold's own message (a catalog's count of states) once done.
     """
 
     id: str
-    specs: FoldSpecs
+    specs: FoldSpecs | StatesSpecs
     nodes: int | None
     state: JobState = JobState.QUEUED
     message: str = ""
@@ -112,10 +118,22 @@ class Job:
         return self.specs.key
 
     @property
-    def progress(self) -> float:
-        """Fraction of ``theta_end`` reached (1 once done)."""
+    def kind(self) -> str:
+        """``"fold"`` or ``"states"`` (a state catalog)."""
+        return "states" if isinstance(self.specs, StatesSpecs) else "fold"
+
+    @property
+    def result_path(self) -> str:
+        """Where the page finds the result once done (``/api/results/{key}`` or ``/api/stable-states/{key}``)."""
+        return f"/api/stable-states/{self.key}" if self.kind == "states" else f"/api/results/{self.key}"
+
+    @property
+    def progress(self) -> float | None:
+        """Fraction of ``theta_end`` reached (1 once done); ``None`` while a catalog runs (it reports none)."""
         if self.state is JobState.DONE:
             return 1.0
+        if self.kind == "states":
+            return None if self.state is JobState.RUNNING else 0.0
         block = self._progress_block
         if self.state is JobState.RUNNING and block is not None:
             try:
@@ -128,23 +146,28 @@ class Job:
         """The job as the page sees it (``position``: 1-based place in the waiting line)."""
         now = time.monotonic()
         end = self.finished if self.finished is not None else now
+        done = self.state is JobState.DONE
+        models = self.specs.models if self.kind == "states" else (self.specs.model,)
         return {
-            "id": self.id, "state": self.state.value, "progress": self.progress, "position": position,
-            "message": self.message, "key": self.key if self.state is JobState.DONE else None,
-            "description": self.specs.ring.description, "model": self.specs.model.value, "nodes": self.nodes,
+            "id": self.id, "kind": self.kind, "state": self.state.value, "progress": self.progress,
+            "position": position, "message": self.message, "key": self.key if done else None,
+            "result": self.result_path if done else None, "description": self.specs.ring.description,
+            "model": None if self.kind == "states" else self.specs.model.value,
+            "models": [m.value for m in models], "nodes": self.nodes,
             "elapsed_seconds": None if self.started is None else end - self.started,
         }
 
 
 class JobQueue:
-    """A bounded queue of fold jobs (see the module docstring).
+    """A bounded queue of fold and catalog jobs (see the module docstring).
 
     Parameters
     ----------
     cache
-        Where finished folds are pinned (and where already folded specifications are found).
+        Where finished folds and catalogs are pinned (and where already computed
+        specifications are found).
     max_running
-        Folds running at once (one worker process each).
+        Jobs running at once (one worker process each).
     max_waiting
         Jobs allowed to wait for a slot; beyond, :meth:`submit` raises :class:`QueueFull`.
     keep_finished
@@ -186,8 +209,8 @@ class JobQueue:
 
     # --- submitting -------------------------------------------------------------------
 
-    def submit(self, specs: FoldSpecs, nodes: int | None = None) -> Job:
-        """A job folding ``specs``: the one already at work on them, a finished one, or a new one.
+    def submit(self, specs: FoldSpecs | StatesSpecs, nodes: int | None = None) -> Job:
+        """A job folding (or cataloguing) ``specs``: the one already at work on them, a finished one, or a new one.
 
         Raises
         ------
@@ -200,7 +223,7 @@ class JobQueue:
                 return job
         job = Job(secrets.token_urlsafe(12), specs, nodes)
         if key in self.cache:
-            job.state, job.message = JobState.DONE, "already folded"
+            job.state, job.message = JobState.DONE, "already folded" if job.kind == "fold" else "already computed"
             job.started = job.finished = job.created
             self._remember(job)
             return job
@@ -224,7 +247,10 @@ class JobQueue:
                 if job.state is JobState.CANCELLED:
                     return
                 job.state, job.started = JobState.RUNNING, time.monotonic()
-                await self._fold(job)
+                if job.kind == "states":
+                    await self._catalog(job)
+                else:
+                    await self._fold(job)
         except asyncio.CancelledError:
             job.state = JobState.CANCELLED
         finally:
@@ -260,6 +286,30 @@ class JobQueue:
         self.cache.pin(StoredFold(job.key, job.specs, result, notes_of(result, job.nodes)))
         job.state, job.message = JobState.DONE, result.message
         log.info("job %s done: %s (%s)", job.id, s.ring.description, result.status.value)
+
+    async def _catalog(self, job: Job) -> None:
+        pool = job._pool = process_pool(1)
+        try:
+            future = pool.submit(run_states_job, job.specs.arguments())
+            payload = await asyncio.wrap_future(future)
+        except concurrent.futures.process.BrokenProcessPool:
+            if job.state is not JobState.CANCELLED:
+                job.state, job.message = JobState.FAILED, "the worker process died before the catalog was complete"
+            return
+        except Exception as exc:  # noqa: BLE001 - a catalog's error is the job's outcome, shown to the page
+            job.state, job.message = JobState.FAILED, f"{type(exc).__name__}: {exc}"
+            log.info("job %s failed: %s", job.id, job.message)
+            return
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+            job._pool = None
+        if job.state is JobState.CANCELLED:
+            return
+        self.cache.pin(StoredStates(job.key, job.specs, payload))
+        stable = len(payload["stable"])
+        job.state = JobState.DONE
+        job.message = f"{len(payload['states'])} state(s), {stable} stable, in {payload['seconds']:.1f} s"
+        log.info("job %s done: states of %s (%s)", job.id, job.specs.ring.description, job.message)
 
     # --- cancelling -------------------------------------------------------------------
 

@@ -10,6 +10,10 @@ here folds), split by cost so that the curves reach the page first:
   summary (:func:`ringfold.analysis.summarize`, with its ``null_reasons``), the folded
   shape in its own plane (:func:`ringfold.plotting.study.folded_outline`), the deployed
   ring, and the 3D view's frames (:func:`ringfold.report.view3d.interactive_view_data`);
+- :func:`states_payload` (in the catalog job's worker process): a state catalog's
+  :meth:`~ringfold.states.state.StateCatalog.to_dict` with each state's outline in its
+  own plane (:func:`ringfold.plotting.study.folded_outline`, thinned to at most
+  :data:`MAX_OUTLINE_POINTS` points);
 - :func:`download`: the files of ``ringfold fold`` generated in memory (the JSON
   summary through :func:`ringfold.io.summary_to_json`, the curves through
   :func:`ringfold.io.curves_csv`, NetCDF through :func:`ringfold.export.to_dataset`,
@@ -18,7 +22,8 @@ here folds), split by cost so that the curves reach the page first:
 Numbers are JSON-ready (:func:`ringfold.io.json_ready`: NaN and infinities are ``null``);
 floats keep every digit (Python's shortest round-trip repr), so the page holds exactly
 the numbers ``ringfold fold`` computes (the 3D view's frames are rounded to 1e-4 ``R0`` by
-:func:`~ringfold.report.view3d.interactive_view_data`: they are for the eye). Lengths of
+:func:`~ringfold.report.view3d.interactive_view_data`, the states' outlines to
+:data:`OUTLINE_DECIMALS` decimals of ``R0``: they are for the eye). Lengths of
 shapes are in units of ``R0``.
 """
 
@@ -31,7 +36,15 @@ from .. import analysis
 from ..io import json_ready
 from ..results import FoldResult
 
-__all__ = ["DOWNLOADS", "Download", "analysis_payload", "curves_payload", "download", "notes_of"]
+__all__ = ["DOWNLOADS", "MAX_OUTLINE_POINTS", "OUTLINE_DECIMALS", "Download", "analysis_payload", "curves_payload",
+           "download", "notes_of", "states_payload", "thinned_outline"]
+
+#: Most points of a state's outline sent to the page (the first point repeated at the end
+#: included): a state at the catalog's 960 nodes has a 3841-point closed centreline.
+MAX_OUTLINE_POINTS = 400
+
+#: Decimals of ``R0`` the outlines keep (1e-6 ``R0``: far below a pixel of the small plots).
+OUTLINE_DECIMALS = 6
 
 #: Figures offered for download (``report`` is :func:`ringfold.plotting.plot_fold_report`,
 #: the others the figures ``ringfold fold`` writes).
@@ -139,6 +152,46 @@ def analysis_payload(result: FoldResult, notes: list[str] | None = None) -> dict
         out["deployed"] = _outline(deployed[:, 1:])
         out["view"] = interactive_view_data(result.ring.description, {result.model: result})
     return json_ready(out)
+
+
+def thinned_outline(outline, max_points: int = MAX_OUTLINE_POINTS):
+    """Every ``k``-th point of a closed outline (``(m+1, 2)``, last = first), closed again, at most ``max_points``."""
+    import math
+
+    import numpy as np
+
+    open_part = outline[:-1]
+    step = max(1, math.ceil(len(open_part) / (max_points - 1)))
+    kept = open_part[::step]
+    return np.vstack([kept, kept[:1]])
+
+
+def states_payload(catalog) -> dict:
+    """A state catalog for the page: :meth:`~ringfold.states.state.StateCatalog.to_dict` and outlines.
+
+    Parameters
+    ----------
+    catalog
+        A :class:`ringfold.states.state.StateCatalog`.
+
+    Returns
+    -------
+    dict
+        The catalog's ``to_dict()`` (``ring``, ``section``, ``material``, ``states``,
+        ``stable``, ``barriers``, ``notes``, ``seconds``) whose every state also has
+        ``outline``: its closed centreline in its own best-fit plane
+        (:func:`ringfold.plotting.study.folded_outline` of its one-point configuration;
+        a projection for a non-planar state), a list of ``[u, v]`` in units of ``R0``,
+        thinned by :func:`thinned_outline` and rounded to :data:`OUTLINE_DECIMALS`.
+    """
+    from ..plotting.study import folded_outline
+
+    doc = catalog.to_dict()
+    for entry, state in zip(doc["states"], catalog.states, strict=True):
+        # + 0.0 turns the -0.0 of rounding into 0.0
+        outline = thinned_outline(folded_outline(state.configuration, 0)).round(OUTLINE_DECIMALS) + 0.0
+        entry["outline"] = json_ready(outline.tolist())
+    return doc
 
 
 def _png(figure) -> bytes:

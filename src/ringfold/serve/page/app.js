@@ -6,8 +6,10 @@
  * one and the server drops superseded work), redraws the curves as soon as they arrive,
  * then, once the designer pauses, fetches the analysis (summary, folded shape, 3D view)
  * and the summary and shapes follow. The full-ring model runs as
- * a job with a progress bar. The design is kept in the URL's query string, so the URL
- * restores it. Everything the page shows is also kept in window.ringfoldPage (tests and
+ * a job with a progress bar. The stable-states panel runs the design's state catalog as
+ * a job too (POST /api/stable-states; the catalog reports no progress, so its bar is
+ * indeterminate), then lists the states and draws each in its own plane. The design is
+ * kept in the URL's query string, so the URL restores it. Everything the page shows is also kept in window.ringfoldPage (tests and
  * benchmarks read it); no request leaves the page's own origin.
  */
 (function () {
@@ -43,7 +45,7 @@
   var page = {
     client: randomId(), seq: 0, controls: Object.assign({}, DEFAULTS), ringFile: null, range: null,
     fold: null, analysis: null, design: null, timings: [], status: null, job: null, errors: [],
-    lastInput: 0, ready: false
+    lastInput: 0, ready: false, states: null, statesJob: null, statesDesign: null
   };
   window.ringfoldPage = page;
 
@@ -212,6 +214,7 @@
     if (analysisTimer !== null) { clearTimeout(analysisTimer); analysisTimer = null; }
     showControls();
     updateUrl();
+    markStatesStale();
     if (page.controls.model !== "rod") {
       $("footer-status").textContent = "design changed: press “Run full-ring job” to fold it with the full-ring model";
       return;
@@ -547,8 +550,12 @@
     $("version").textContent = "ringfold " + body.version;
     var badge = $("kernel-status");
     $("contact-row").hidden = !body.features.contact;
-    $("stable-states-button").disabled = !body.features.stable_states;
+    showStatesButtons();
     $("stable-states").setAttribute("aria-disabled", String(!body.features.stable_states));
+    if (!body.features.stable_states) {
+      $("stable-states-status").textContent = body.features.states_catalog ? "not offered by this server"
+        : "not installed (ringfold.states)";
+    }
     if (body.warm) {
       badge.textContent = body.warm_error ? "kernels failed to load: " + body.warm_error
         : "kernels warm (" + fmt(body.warm_seconds, 2) + " s at start): a rod refold takes about 40 ms";
@@ -559,10 +566,214 @@
     }
   }
 
-  async function showStableStates() {
-    var response = await fetch("/api/stable-states");
-    var body = await readJson(response);
-    $("stable-states-text").textContent = body.error || JSON.stringify(body);
+  // --- stable states ----------------------------------------------------------------------------------
+
+  var statesTimer = null;
+
+  function statesRunning() {
+    var job = page.statesJob;
+    return !!job && (job.state === "queued" || job.state === "running");
+  }
+
+  function showStatesButtons() {
+    var offered = !!(page.status && page.status.features.stable_states);
+    $("stable-states-button").disabled = !offered || statesRunning();
+    $("stable-states-cancel").disabled = !statesRunning();
+  }
+
+  function showStatesError(text) {
+    var box = $("stable-states-error");
+    box.textContent = text;
+    box.hidden = !text;
+  }
+
+  function showStatesJob(job) {
+    page.statesJob = job;
+    var bar = $("stable-states-progress"), text = job.state;
+    // a running catalog reports no fraction (null): the bar is indeterminate
+    if (job.progress === null) { bar.removeAttribute("value"); } else { bar.value = job.progress; }
+    if (job.state === "queued") { text = "waiting (place " + job.position + ")"; }
+    if (job.state === "running") {
+      text = "searching… " + fmt(job.elapsed_seconds || 0, 2) + " s (a catalog takes about 5–20 s)";
+    }
+    if (job.state === "done") { text = "done: " + job.message; }
+    if (job.state === "failed") { text = "failed"; }
+    $("stable-states-status").textContent = text;
+    $("stable-states-status").dataset.state = job.state;
+    if (job.state === "failed") { showStatesError("the stable-state search failed: " + job.message); }
+    showStatesButtons();
+  }
+
+  async function findStableStates() {
+    if (page.controls.family === "chain" && !page.ringFile) {
+      showStatesError("upload a ring file (JSON) to search its states");
+      return;
+    }
+    var request = {design: design()};
+    var response, body;
+    $("stable-states-button").disabled = true;
+    try {
+      response = await fetch("/api/stable-states", {method: "POST", headers: {"Content-Type": "application/json"},
+                                                    body: JSON.stringify(request)});
+      body = await readJson(response);
+    } catch (err) {
+      showStatesError("the server did not answer (" + err.message + "); is `ringfold serve` still running?");
+      showStatesButtons();
+      return;
+    }
+    if (!response.ok) {
+      showStatesError(body.error || ("HTTP " + response.status));
+      showStatesButtons();
+      return;
+    }
+    showStatesError("");
+    page.statesRequestDesign = request.design;
+    showStatesJob(body);
+    pollStatesJob(body.id);
+  }
+
+  function pollStatesJob(id) {
+    if (statesTimer !== null) { clearTimeout(statesTimer); statesTimer = null; }
+    var job = page.statesJob;
+    if (!job || job.id !== id) { return; }
+    if (job.state === "done") { loadStates(job); return; }
+    if (job.state === "failed" || job.state === "cancelled") { return; }
+    statesTimer = setTimeout(async function () {
+      statesTimer = null;
+      var response, body;
+      try {
+        response = await fetch("/api/jobs/" + encodeURIComponent(id));
+        body = await readJson(response);
+      } catch (err) {
+        showStatesError("the server did not answer (" + err.message + ")");
+        return;
+      }
+      if (!page.statesJob || page.statesJob.id !== id) { return; }
+      if (!response.ok) {
+        showStatesError(body.error || ("HTTP " + response.status));
+        page.statesJob = null;
+        showStatesButtons();
+        return;
+      }
+      showStatesJob(body);
+      pollStatesJob(id);
+    }, JOB_POLL_MS);
+  }
+
+  async function cancelStates() {
+    var job = page.statesJob;
+    if (!job) { return; }
+    var response, body;
+    try {
+      response = await fetch("/api/jobs/" + encodeURIComponent(job.id), {method: "DELETE"});
+      body = await readJson(response);
+    } catch (err) { showStatesError("the server did not answer (" + err.message + ")"); return; }
+    if (!response.ok) { showStatesError(body.error || ("HTTP " + response.status)); return; }
+    showStatesJob(body);
+  }
+
+  async function loadStates(job) {
+    var response, body;
+    try {
+      response = await fetch(job.result);
+      body = await readJson(response);
+    } catch (err) { showStatesError("the server did not answer (" + err.message + ")"); return; }
+    if (!page.statesJob || page.statesJob.id !== job.id) { return; }
+    if (!response.ok) { showStatesError(body.error || ("HTTP " + response.status)); return; }
+    page.states = body;
+    page.statesDesign = page.statesRequestDesign;
+    showStatesError("");
+    await drawStates(body);
+    markStatesStale();
+    document.getElementById("stable-states").dataset.key = body.key;
+  }
+
+  function shapeText(st) {
+    return st.loops === null ? "non-planar" : st.loops + " loop" + (st.loops === 1 ? "" : "s");
+  }
+
+  function lowestEigenvalue(st) {
+    return st.lowest_eigenvalues && st.lowest_eigenvalues.length ? st.lowest_eigenvalues[0] : null;
+  }
+
+  var STATE_DASH = {stable: "solid", unstable: "dash", undecided: "dot"};
+  var STATE_COLOUR = {stable: "#2a7d2a", unstable: "#b00020", undecided: "#a66a00"};
+
+  function cell(row, text, cls, title) {
+    var td = document.createElement("td");
+    td.textContent = text;
+    if (cls) { td.className = cls; }
+    if (title) { td.title = title; }
+    row.appendChild(td);
+    return td;
+  }
+
+  function drawStates(catalog) {
+    var tbody = $("stable-states-table").querySelector("tbody"), plots = $("stable-states-plots");
+    tbody.textContent = "";
+    plots.querySelectorAll(".state-plot").forEach(function (div) { Plotly.purge(div); });
+    plots.textContent = "";
+    var notes = $("stable-states-notes");
+    notes.textContent = "";
+    catalog.notes.forEach(function (note) {
+      var li = document.createElement("li");
+      li.textContent = note;
+      notes.appendChild(li);
+    });
+    // one scale for every state (in R0), so that their sizes compare at a glance
+    var reach = 0;
+    catalog.states.forEach(function (st) {
+      st.outline.forEach(function (p) { reach = Math.max(reach, Math.abs(p[0]), Math.abs(p[1])); });
+    });
+    var range = [-1.08 * (reach || 1), 1.08 * (reach || 1)];
+    var drawn = [];
+    catalog.states.forEach(function (st) {
+      var why = st.null_reasons || {};
+      var row = document.createElement("tr");
+      row.className = "state-row " + st.stability;
+      row.dataset.index = String(st.index);
+      row.dataset.stability = st.stability;
+      row.dataset.energy = JSON.stringify(st.energy_bar);
+      cell(row, String(st.index));
+      cell(row, shapeText(st), "", why.loops);
+      cell(row, st.stability, "stability-" + st.stability, st.stability_basis);
+      cell(row, fmt(st.energy_bar, 6), "number");
+      var eig = lowestEigenvalue(st);
+      cell(row, eig === null ? "—" : fmt(eig, 4), "number", why.lowest_eigenvalues);
+      cell(row, Object.keys(st.energies_by_model).join(" + "), "", st.found_by.join("\n"));
+      tbody.appendChild(row);
+
+      var div = document.createElement("div");
+      div.className = "state-plot";
+      div.dataset.index = String(st.index);
+      div.dataset.stability = st.stability;
+      plots.appendChild(div);
+      var u = st.outline.map(function (p) { return p[0]; }), v = st.outline.map(function (p) { return p[1]; });
+      drawn.push(Plotly.newPlot(div, [{
+        x: u, y: v, mode: "lines", hoverinfo: "skip", name: shapeText(st),
+        line: {color: STATE_COLOUR[st.stability] || "#1f77b4", width: 2, dash: STATE_DASH[st.stability] || "solid"}
+      }], {
+        title: {text: "#" + st.index + " · " + shapeText(st) + " · " + st.stability + "<br>Ū = " + fmt(st.energy_bar, 5),
+                font: {size: 11}},
+        margin: {l: 28, r: 8, t: 38, b: 22}, showlegend: false,
+        xaxis: {range: range, zeroline: false, tickfont: {size: 9}},
+        yaxis: {range: range, scaleanchor: "x", scaleratio: 1, zeroline: false, tickfont: {size: 9}}
+      }, {displayModeBar: false, staticPlot: true, responsive: true}));
+    });
+    $("stable-states-table").hidden = catalog.states.length === 0;
+    var stable = catalog.stable.length;
+    $("stable-states-summary").textContent = catalog.ring + ": " + catalog.states.length + " state" +
+      (catalog.states.length === 1 ? "" : "s") + ", " + stable + " stable (searched by " + catalog.models.join(" + ") +
+      " in " + fmt(catalog.seconds, 3) + " s)" + (catalog.states.length ? "" : ": no state found");
+    return Promise.all(drawn);
+  }
+
+  function markStatesStale() {
+    var panel = $("stable-states"), stale = !!page.states && !!page.statesDesign &&
+      JSON.stringify(page.statesDesign) !== JSON.stringify(design());
+    panel.classList.toggle("stale", stale);
+    panel.dataset.stale = String(stale);
+    $("stable-states-stale").hidden = !stale;
   }
 
   // --- wiring ------------------------------------------------------------------------------------------
@@ -614,7 +825,8 @@
       $("theta-slider").dataset.touched = "true";
       showTheta(Number($("theta-slider").value));
     });
-    $("stable-states-button").addEventListener("click", showStableStates);
+    $("stable-states-button").addEventListener("click", findStableStates);
+    $("stable-states-cancel").addEventListener("click", cancelStates);
     pollStatus();
     restoreFromUrl().then(function (ignored) {
       showControls();
