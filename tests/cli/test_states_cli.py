@@ -107,4 +107,4 @@ def test_atlas_runs_resumes_and_writes_its_store(tmp_path):
     # the deployed ring (U = 0) is one family across the three curvatures
     deployed = {int(families[i, j]) for i in range(3) for j in range(energies.shape[1]) if energies[i, j] < 1e-9}
     assert len(deployed) == 1
-    assert (tmp_path / "atlas-map.png").stat().st_size > 0
+    assert (tmp_path / "atlas-map.png").stat().st_size > 0 and (tmp_path / "atlas-gallery.png").stat().st_size > 0

@@ -281,15 +281,29 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
         raise click.ClickException(str(exc)) from None
     except ValueError as exc:
         raise usage_error(exc) from None
-    figure = None
+    figure = gallery = None
     if not no_figures:
-        from ..plotting.states import plot_atlas
+        from ..plotting.states import plot_atlas, plot_state_gallery
         from ..plotting.style import save_figure
 
         figure = save_figure(plot_atlas(result), store.with_name(store.stem + "-map.png"))
+        counts = result.stable_counts()
+        if counts:
+            # the gallery of the states' shapes where the family has the most stable states
+            # (a catalog again: the atlas's records keep no configurations)
+            from ..sweep.evaluate import design_specs
+            from ..sweep.space import Design
+            from ..states.catalog import state_catalog
+
+            c_most = max(counts, key=lambda item: item[1])[0]
+            ring, section, material, _, _ = design_specs(Design(sides=sides, layers=layers, curvature=c_most,
+                                                                corner_ratio=corner_ratio, aspect=aspect, nu=nu,
+                                                                model="der"), settings)
+            catalog = state_catalog(ring, section, material, max_loops=max_loops)
+            gallery = save_figure(plot_state_gallery(catalog), store.with_name(store.stem + "-gallery.png"))
     doc = result.to_dict()
     doc.update(store=str(store), json=str(store) + ".json", map=str(figure) if figure else None,
-               wall_seconds=time.perf_counter() - t0)
+               gallery=str(gallery) if gallery else None, wall_seconds=time.perf_counter() - t0)
     if as_json:
         click.echo(json.dumps({k: v for k, v in doc.items() if k != "families"}, indent=1))
         return
@@ -303,4 +317,5 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
                        f"c = {e.bracket[0]:+.4f} and {e.bracket[1]:+.4f}")
     for c, message in result.failed:
         click.echo(f"  c = {c:+.4f}: no catalog ({message})")
-    click.echo(f"store: {store}\njson:  {store}.json" + (f"\nmap:   {figure}" if figure else ""))
+    click.echo(f"store: {store}\njson:  {store}.json" + (f"\nmap:   {figure}" if figure else "")
+               + (f"\ngallery: {gallery}" if gallery else ""))
