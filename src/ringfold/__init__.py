@@ -22,7 +22,7 @@ section, rotations, the physics-free continuation engine and shape analysis.
 from ._version import __version__
 from .analysis import FoldState, FoldSummary, folded_shape, snapping_point, summarize, unloaded_equilibria, zero_crossings
 from .continuation import ContinuationSettings
-from .der.options import DEROptions
+from .der.options import ContactOptions, DEROptions
 from .fe.options import FEOptions, ModelPart, TorsionCalibration
 from .fold import MODELS, ModelNotApplicable, applicable_models, check_applicable, fold
 from .geometry import (ArcChainRing, CircleRing, CoiledPolygonRing, CurvatureOutOfRange, PolygonRing, Ring,
@@ -38,6 +38,7 @@ __all__ = [
     "CircleRing",
     "CoiledPolygonRing",
     "Configuration",
+    "ContactOptions",
     "ContinuationSettings",
     "CurvatureOutOfRange",
     "DEROptions",

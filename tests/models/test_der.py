@@ -209,3 +209,14 @@ def test_bad_options():
         DEROptions(max_edge_turning=0.0)
     with pytest.raises(TypeError, match="DEROptions"):
         fold(PolygonRing(6, 0.0), model=Model.DER, options=object())
+
+
+def test_identical_full_ring_folds_are_bitwise_identical():
+    """The eigenvalue solver's start vector is fixed: two runs of one fold agree to the last bit."""
+    from ringfold import DEROptions, PolygonRing, fold
+
+    runs = [fold(PolygonRing(6, -1.8), options=DEROptions(nodes=120)) for _ in range(2)]
+    for name in ("theta", "moment_bar", "energy_bar", "lowest_eigenvalue"):
+        a, b = getattr(runs[0].path, name), getattr(runs[1].path, name)
+        assert np.array_equal(a, b, equal_nan=True), name
+    assert np.all(np.isfinite(runs[0].path.lowest_eigenvalue))

@@ -15,28 +15,99 @@ loading point) against rigid translation; the frames fix rigid rotation.
 
 The unknown order interleaves each node's position with its edge's quaternion, so the
 Hessian is block-banded (plus the closing wrap-around).
+
+Self-contact (``options.contact``, :mod:`ringfold.der.contact`) adds a barrier energy
+between non-neighbouring edges. Its Hessian couples edges that are far apart along the
+ring, so its sparsity pattern follows the configuration, and the LU of the continuation
+engine (natural column order) would fill the band between them: with contact the problem
+can renumber its edges (:meth:`DiscreteRingProblem.reorder`, reverse Cuthill-McKee on
+the ring plus its near pairs) and asks for it, while it is being watched, by returning a
+non-finite residual when an active contact couples edges far apart in the current
+numbering (:attr:`DiscreteRingProblem.reorder_requested`); :mod:`ringfold.der.solve`
+then restarts the path from its last point. While guarded, an evaluation whose straight
+motion from the last accepted configuration would make strands pass through each other
+returns a non-finite residual too, so the continuation retries a smaller step.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse
+import scipy.sparse.csgraph
 
 from ..continuation import Evaluation
 from ..geometry import Ring
-from ..rotations import frames_from_quaternions, quaternion_from_frame, times_e3_rotation
+from ..rotations import (
+    frames_from_quaternions,
+    quaternion_from_frame,
+    times_e3_rotation,
+)
+from ..section import Section
 from . import _kernels as K
-from .options import DEROptions
+from .contact import ContactGeometry, SelfContact
+from .options import ContactOptions, DEROptions
 
-__all__ = ["DEROptions", "DiscreteRingProblem"]
+__all__ = ["ContactReport", "DEROptions", "DiscreteRingProblem", "contact_geometry"]
 
 #: Gauge stiffness per edge, in units of ``k_s l_j``. The bending and twisting energy is
 #: homogeneous in the quaternion norms, so a residual norm error ``delta`` biases it by
 #: ``~2 delta``; ``delta`` falls like ``1 / GAUGE_FACTOR`` (about 2e-5 at 1), while the
 #: Jacobian's conditioning grows with it.
 GAUGE_FACTOR = 10.0
+
+#: Pairs within this distance (in R0, beyond the contact search radius) join the graph
+#: that renumbers the edges, so that contacts about to close are already near each other.
+REORDER_MARGIN = 0.01
+
+#: Active contact pairs that span a position of the numbering more than
+#: ``2 * cutwidth + REORDER_SLACK`` times (``cutwidth`` that of the renumbering graph)
+#: ask for a renumbering: the LU's fill grows with the square of that count.
+REORDER_SLACK = 6
+
+
+def contact_geometry(options: ContactOptions, section: Section, R0: float) -> ContactGeometry:
+    """The normalized contact parameters: distances from the options or the section."""
+    in_plane, out_of_plane = options.distance or (section.thickness, section.height)
+    return ContactGeometry(in_plane / R0, out_of_plane / R0, options.barrier_width, options.force_scale)
+
+
+class ContactReport(NamedTuple):
+    """Contact state of one configuration (normalized with ``R0`` and ``GJ``).
+
+    Attributes
+    ----------
+    active_pairs : (m, 2) ndarray of int
+        Edge pairs with a nonzero contact energy (edge ``j`` runs from node ``j`` to ``j+1``).
+    energy : float
+        Contact energy ``E_c`` in ``GJ / R0``.
+    forces : (N, 3) ndarray
+        Contact force on every node, ``-dE_c / dx``, in ``GJ / R0^2``.
+    pairs : (p, 2) ndarray of int
+        Candidate pairs (within the search radius, not neighbours, not left out).
+    gaps : (p,) ndarray
+        True relative gaps ``|Delta| / (f D) - 1`` of the candidate pairs (segment closest
+        points): 0 touching, negative overlapping.
+    stacking : (p,) ndarray
+        Out-of-plane share ``(n . e1)^2`` of each candidate's separation (1 stacked, 0 side
+        by side).
+    closest : (p, 2) ndarray
+        Closest-point parameters along the two edges.
+    """
+
+    active_pairs: np.ndarray
+    energy: float
+    forces: np.ndarray
+    pairs: np.ndarray
+    gaps: np.ndarray
+    stacking: np.ndarray
+    closest: np.ndarray
+
+    @property
+    def min_gap(self) -> float:
+        return float(np.min(self.gaps)) if len(self.gaps) else math.inf
 
 
 def _mesh(ring: Ring, n_target: int, max_turning: float) -> tuple[np.ndarray, list[int]]:
@@ -123,10 +194,13 @@ class DiscreteRingProblem:
         ``EA R0^2 / GJ``.
     options
         :class:`DEROptions`.
+    section
+        The section whose ``(t, h)`` are the default contact distances (only used with
+        ``options.contact``; default: the default specimen's).
     """
 
     def __init__(self, ring: Ring, alpha: float, beta: float, stretch_stiffness: float,
-                 options: DEROptions = DEROptions()):
+                 options: DEROptions = DEROptions(), section: Section | None = None):
         self.ring = ring
         self.options = options
         self.alpha, self.beta = float(alpha), float(beta)
@@ -183,6 +257,26 @@ class DiscreteRingProblem:
         self._jt = np.empty(self.size)
         self._en = np.empty(4)
         self.ring_length_bar = float(ell.sum())
+        self._canonical_dofs = self.free_dofs.copy()
+        self._block_pos = np.arange(N)
+        self._natural = True
+        self.bandwidth = 1
+        self.cutwidth = 0
+        self.contact: SelfContact | None = None
+        self.guard = False
+        self.watch = False
+        self.reorder_requested = False
+        self._ref_X: np.ndarray | None = None
+        self._last_X: np.ndarray | None = None
+        self._contact_energy = 0.0
+        self._contact_active = np.zeros((0, 2), dtype=np.int64)
+        self._contact_forces = np.zeros((N, 3))
+        if options.contact is not None:
+            geometry = contact_geometry(options.contact, section or Section(), R0)
+            self.contact = SelfContact(geometry, ell, X, Qbar, options.max_edge_turning)
+            self._ref_X = X.copy()
+            if len(self._reorder_pairs(X)):  # layers in reach from the start: interleave them
+                self.reorder(self.deployed_guess(), 0.0)
 
     # --- prescribed values ----------------------------------------------------------
     def prescribed(self, theta: float):
@@ -231,12 +325,22 @@ class DiscreteRingProblem:
                                self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
                                self._jt, self._en)
         J = self._to_csc(nnz)
+        U_contact = 0.0
+        if self.contact is not None:
+            terms = self._contact_terms(X, Q, dz)
+            if terms is None:  # crossing strands or a renumbering asked for: not a usable point
+                nan = np.full(self.size, np.nan)
+                return Evaluation(nan, J, nan, np.full(2, np.nan), np.full((2, self.size), np.nan), np.full(2, np.nan))
+            U_contact, coo, quad_c = terms
+            quad += quad_c
+            if coo is not None:
+                J = J + scipy.sparse.csc_matrix(coo, shape=J.shape)
         g = self._grad
         residual = g[self.free_dofs].copy()
         npts = len(self.loading_edges)
         work = float(g @ dz)  # dU/dtheta = sum_L g_L . dq_L/dtheta
         M = work / (2.0 * npts)
-        U = float(self._en[0] + self._en[1] + self._en[2])
+        U = float(self._en[0] + self._en[1] + self._en[2]) + U_contact
         jt = self._jt.copy()
         dM_du = jt / (2.0 * npts)
         dM_dth = (quad + float(g @ d2z)) / (2.0 * npts)
@@ -244,6 +348,166 @@ class DiscreteRingProblem:
         obs_x = np.vstack([dM_du, residual])
         obs_l = np.array([dM_dth, work])
         return Evaluation(residual, J, jt, obs, obs_x, obs_l)
+
+    # --- contact ---------------------------------------------------------------------
+    def _contact_terms(self, X: np.ndarray, Q: np.ndarray, dz: np.ndarray):
+        """Add the contact gradient to ``self._grad`` and ``self._jt``; return
+        ``(energy, (vals, (rows, cols)) or None, quad)``, or ``None`` when the evaluation
+        must fail (strands crossing on the way from the last accepted point, a contact
+        through the centrelines, or a renumbering asked for while watched)."""
+        if self.watch and self.reorder_requested:
+            return None
+        c = self.contact
+        if self.guard and self._ref_X is not None and c.crosses(self._ref_X, X):
+            return None
+        pairs = c.candidates(X)
+        factor = c.factors(pairs)
+        _, active, invalid, _ = c.values(X, Q, pairs, factor)
+        if invalid.any():
+            return None
+        act = pairs[active]
+        if self.watch and len(act) and self._cutwidth(act) > 2 * self.cutwidth + REORDER_SLACK:
+            self.reorder_requested = True
+            return None
+        self._last_X = X.copy()
+        self._contact_active = act
+        if not len(act):
+            self._contact_energy = 0.0
+            self._contact_forces = np.zeros((self.N, 3))
+            return 0.0, None, 0.0
+        energy, rows, cols, vals, nnz, quad, forces = c.assemble(X, Q, act, factor[active], self.free_index, dz,
+                                                                 self._grad, self._jt)
+        self._contact_energy = float(energy)
+        self._contact_forces = forces
+        coo = (vals[:nnz], (rows[:nnz], cols[:nnz])) if nnz else None
+        return float(energy), coo, float(quad)
+
+    @property
+    def contact_active(self) -> int:
+        """Number of contact pairs with a nonzero energy at the last evaluation."""
+        return len(self._contact_active) if self.contact is not None else 0
+
+    def _cutwidth(self, pairs: np.ndarray) -> int:
+        """Largest number of pairs whose blocks span one position of the current numbering
+        (each pair from its lowest to its highest block)."""
+        N = self.N
+        blocks = np.stack([pairs[:, 0], (pairs[:, 0] + 1) % N, pairs[:, 1], (pairs[:, 1] + 1) % N], axis=1)
+        pos = self._block_pos[blocks]
+        lo, hi = pos.min(axis=1), pos.max(axis=1)
+        count = np.zeros(N + 1, dtype=np.int64)
+        np.add.at(count, lo + 1, 1)
+        np.add.at(count, hi, -1)
+        return int(np.cumsum(count).max())
+
+    def _reorder_pairs(self, X: np.ndarray, margin: float = 1.0) -> np.ndarray:
+        """The pairs of the renumbering graph: every edge's nearest genuine contact partner
+        within the contact reach plus ``margin`` times :data:`REORDER_MARGIN`."""
+        c = self.contact
+        reach = (1.0 + c.geometry.width) * c.geometry.largest + c.ell_max + margin * REORDER_MARGIN
+        return c.partners(X, reach)
+
+    def accept(self) -> None:
+        """The last evaluated configuration is an accepted path point: the reference of the
+        crossing check from now on."""
+        if self._last_X is not None:
+            self._ref_X = self._last_X.copy()
+
+    def reset_reference(self, u: np.ndarray, theta: float) -> None:
+        """Make the configuration ``(u, theta)`` the reference of the crossing check."""
+        self._ref_X = self.full_vector(u, theta).reshape(self.N, K.BLOCK)[:, :3].copy()
+        self._last_X = self._ref_X.copy()
+
+    def reorder(self, u: np.ndarray, theta: float, margin: float = 1.0) -> np.ndarray:
+        """Renumber the edges for the configuration ``(u, theta)`` and return ``u`` in the
+        new numbering (``margin`` scales :data:`REORDER_MARGIN`).
+
+        Reverse Cuthill-McKee on the graph of the ring's neighbours plus the pairs of
+        :meth:`_reorder_pairs`: strands in contact end up close in the numbering, so the
+        LU's fill stays within a band a few strands wide.
+        """
+        canonical = self.to_canonical(u)
+        X = self.full_vector(u, theta).reshape(self.N, K.BLOCK)[:, :3]
+        N = self.N
+        ring_j = np.arange(N)
+        a = [ring_j, (ring_j + 1) % N]
+        pairs = self._reorder_pairs(X, margin) if self.contact is not None else np.zeros((0, 2), dtype=np.int64)
+        rows = [a[0]]
+        cols = [a[1]]
+        for dj in (0, 1):
+            for dk in (0, 1):
+                rows.append((pairs[:, 0] + dj) % N)
+                cols.append((pairs[:, 1] + dk) % N)
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        graph = scipy.sparse.coo_matrix((np.ones(len(r)), (r, c)), shape=(N, N)).tocsr()
+        graph = (graph + graph.T).tocsr()
+        order = scipy.sparse.csgraph.reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
+        self._set_block_order(order)
+        pos = self._block_pos
+        self.bandwidth = int(max(np.abs(pos[r] - pos[c]).max(), 1))
+        if self.contact is not None:  # the reference: every candidate pair of this configuration
+            near = self.contact.candidates(X)
+            near = near[self.contact.factors(near) > 0.0]
+            self.cutwidth = self._cutwidth(near) if len(near) else 0
+        self.reorder_requested = False
+        return self.from_canonical(canonical)
+
+    def _set_block_order(self, order: np.ndarray) -> None:
+        free = self.free_index >= 0
+        dofs = (K.BLOCK * order[:, None] + np.arange(K.BLOCK)).ravel()
+        dofs = dofs[free[dofs]]
+        self.free_dofs = dofs
+        self.free_index = np.full(K.BLOCK * self.N, -1, dtype=np.int64)
+        self.free_index[dofs] = np.arange(len(dofs))
+        self._block_pos = np.empty(self.N, dtype=np.int64)
+        self._block_pos[order] = np.arange(self.N)
+        self._natural = bool(np.all(order == np.arange(self.N)))
+        self._pattern = None
+
+    def natural_ordering(self) -> None:
+        """Back to the natural numbering (free DOFs in increasing order)."""
+        self._set_block_order(np.arange(self.N))
+        self.bandwidth = 1
+        self.cutwidth = 0
+
+    @property
+    def canonical_dofs(self) -> np.ndarray:
+        """The free DOFs in the natural numbering (increasing)."""
+        return self._canonical_dofs
+
+    def to_canonical(self, u: np.ndarray) -> np.ndarray:
+        """``u`` (current numbering) in the natural numbering (free DOFs in increasing order)."""
+        z = np.zeros(K.BLOCK * self.N)
+        z[self.free_dofs] = u
+        return z[self._canonical_dofs]
+
+    def from_canonical(self, u: np.ndarray) -> np.ndarray:
+        """``u`` given in the natural numbering, in the current one."""
+        z = np.zeros(K.BLOCK * self.N)
+        z[self._canonical_dofs] = u
+        return z[self.free_dofs]
+
+    def contact_report(self, u: np.ndarray, theta: float) -> ContactReport:
+        """The contact state of ``(u, theta)`` (see :class:`ContactReport`)."""
+        if self.contact is None:
+            raise ValueError("the problem has no contact (DEROptions.contact is None)")
+        guard, watch = self.guard, self.watch
+        self.guard = self.watch = False
+        try:
+            self.evaluate(u, theta)
+        finally:
+            self.guard, self.watch = guard, watch
+        Z = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
+        X = np.ascontiguousarray(Z[:, :3])
+        Q = np.ascontiguousarray(Z[:, 3:])
+        c = self.contact
+        pairs = c.candidates(X)
+        factor = c.factors(pairs)
+        keep = factor > 0.0
+        pairs, factor = pairs[keep], factor[keep]
+        gaps, stacking, closest = c.gaps(X, Q, pairs, factor)
+        return ContactReport(self._contact_active.copy(), self._contact_energy, self._contact_forces.copy(), pairs,
+                             gaps, stacking, closest)
 
     def _to_csc(self, nnz: int):
         """CSC Hessian from the COO triplets; the (constant) pattern is analysed once."""
@@ -270,9 +534,10 @@ class DiscreteRingProblem:
         return np.array(out)
 
     def energy_terms(self, u: np.ndarray, theta: float) -> np.ndarray:
-        """``[bending, twisting, stretching, gauge]`` normalized energies."""
+        """``[bending, twisting, stretching, gauge, contact]`` normalized energies (the
+        contact energy is 0 without contact)."""
         self.evaluate(u, theta)
-        return self._en.copy()
+        return np.append(self._en, self._contact_energy if self.contact is not None else 0.0)
 
     # --- output ----------------------------------------------------------------------
     def nodes_and_frames(self, u: np.ndarray, theta: float):

@@ -4,10 +4,39 @@ Contract: follow :class:`~ringfold.der.model.DiscreteRingProblem` from the flat 
 ``theta_end`` with the shared continuation engine (sparse Jacobians), compute the lowest
 eigenvalues of the constrained Hessian at every accepted point, and return the same
 :class:`~ringfold.results.FoldResult` as every model.
+
+With self-contact (``DEROptions.contact``) the path is followed in pieces: whenever the
+problem asks for its edges to be renumbered (a contact joins edges far apart in the
+numbering, see :mod:`ringfold.der.model`), the piece stops, the edges are renumbered at
+the last point that moves forward in ``theta`` and the path restarts there; the pieces
+are joined into one branch (in the natural numbering). Every step is guarded against
+strands passing through each other. ``model_data`` then also holds, per path point
+``p`` and output node ``n`` (ordered like ``result.node_s``; edge ``i`` runs from output
+node ``i`` to ``i + 1``):
+
+- ``contact_pairs`` (p,) int: edge pairs with a nonzero contact energy;
+- ``contact_min_gap`` (p,) float: smallest true gap over contact distance,
+  ``min |Delta| / (f D) - 1`` over the candidate pairs (0: touching; ``inf``: no pair
+  within reach);
+- ``contact_energy_bar`` (p,): the contact energy, in ``GJ / R0`` (part of ``U_bar``);
+- ``contact_forces_bar`` (p, N, 3): contact force on every node, in ``GJ / R0^2``;
+- ``contact_end_pairs`` (m, 2) int, ``contact_end_gaps`` (m,), ``contact_end_stacking``
+  (m,), ``contact_end_separation_bar`` (m, 3), ``contact_end_s`` (m, 2): the pairs of the
+  last point whose gap is within the barrier width (touching): their edges, relative gaps,
+  out-of-plane share of the separation (1 stacked, 0 side by side), separation vector from
+  the first edge's closest point to the second's (in ``R0``; its sign along the folded
+  plane's normal says which strand lies on top), and the arc lengths (m, from the first
+  loading point) of the two closest points;
+- ``contact_distance_bar`` (2,): in-plane and out-of-plane contact distances over ``R0``;
+  ``contact_barrier_width``, ``contact_force_scale``; ``contact_renumberings`` (int);
+  ``contact_reduced_pairs`` / ``contact_left_out_pairs`` (int): deployed pairs whose
+  contact distance was reduced to keep the deployed ring stress-free / left out (coiled
+  rings whose deployed layers pass through each other).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 
@@ -15,8 +44,16 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from ..continuation import ContinuationSettings, continue_branch
+from ..continuation import (
+    Branch,
+    ContinuationSettings,
+    SpecialPoint,
+    SpecialPointKind,
+    Status,
+    continue_branch,
+)
 from ..geometry import Ring
+from ..interpolation import hermite, hermite_stationary_points
 from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
 from .model import DiscreteRingProblem
@@ -31,20 +68,48 @@ DEFAULT_CONTINUATION = ContinuationSettings(tolerance=1e-7, step_tolerance=1e-10
                                             max_iterations=12, max_tangent_angle=0.3, max_step=5.0)
 
 
-def lowest_eigenvalues(J, k: int = 3, shift: float = -1e-3) -> np.ndarray:
+#: Restarts of a contact path for renumbering its edges before it is given up, and
+#: pieces (renumberings, turning points, careful stretches) in all.
+MAX_RENUMBERINGS = 40
+MAX_PIECES = 200
+
+#: Largest residual ``max |R|`` of an accepted point of a contact path (the full ring's
+#: invariant tolerance, :data:`ringfold.testing.DEFAULT_TOLERANCES`); beyond it the path
+#: restarts from the last good point with :data:`CAREFUL_STEPS` steps scaled by
+#: ``CAREFUL_FACTOR`` (per failed attempt, at most :data:`MAX_CAREFUL` times in a row).
+RESIDUAL_LIMIT = 1e-3
+CAREFUL_STEPS = 20
+CAREFUL_FACTOR = 0.2
+MAX_CAREFUL = 4
+#: A piece whose steps became too small restarts (carefully) this many points back, at
+#: a point converged to ``max |R| <= RESTART_RESIDUAL``.
+STEP_BACK = 3
+RESTART_RESIDUAL = 1e-6
+
+#: A contact path restarts at its last point that moves towards increasing ``theta`` (the
+#: restart orients its tangent that way) with at least this fraction of the piece's
+#: largest ``dtheta/ds`` (away from a fold, where that orientation is ill-defined).
+RESTART_TANGENT = 0.05
+
+
+def lowest_eigenvalues(J, k: int = 3, shift: float = -1e-3, permc_spec: str = "NATURAL") -> np.ndarray:
     """The ``k`` eigenvalues of the symmetric sparse ``J`` nearest to ``shift`` (sorted).
 
     Shift-invert Lanczos about a shift just below zero: the soft, physical modes of the
     ring (eigenvalues ~1e-2 in normalized units at the default mesh) are found first;
-    a negative one marks an unstable direction under angle control.
+    a negative one marks an unstable direction under angle control. ``permc_spec`` is
+    the LU's column ordering (the natural one suits a Hessian numbered along the ring, or
+    renumbered for its contacts by :meth:`DiscreteRingProblem.reorder`). The Lanczos start
+    vector is fixed (not ARPACK's random one), so identical inputs give identical values.
     """
     n = J.shape[0]
     shifted = (J - shift * scipy.sparse.identity(n, format="csc")).tocsc()
     try:
-        lu = scipy.sparse.linalg.splu(shifted, permc_spec="NATURAL", diag_pivot_thresh=0.1)
+        lu = scipy.sparse.linalg.splu(shifted, permc_spec=permc_spec, diag_pivot_thresh=0.1)
         op = scipy.sparse.linalg.LinearOperator((n, n), matvec=lu.solve, dtype=float)
         vals = scipy.sparse.linalg.eigsh(J, k=min(k, n - 2), sigma=shift, OPinv=op, which="LM", tol=1e-6,
-                                         return_eigenvectors=False, maxiter=5000)
+                                         v0=np.cos(0.7 * np.arange(n)) + 0.5, return_eigenvectors=False,
+                                         maxiter=5000)
     except (scipy.sparse.linalg.ArpackNoConvergence, RuntimeError):
         return np.full(k, np.nan)
     return np.sort(vals)
@@ -61,12 +126,16 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     """Fold ``ring`` with the full-ring discrete rod; see :func:`ringfold.fold`."""
     stiffness = Stiffness(section, material)
     k_s = options.stretch_stiffness or stretch_stiffness_bar(ring, section, material, stiffness)
-    problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options)
+    problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options, section)
     settings = continuation or DEFAULT_CONTINUATION
     guess = problem.deployed_guess()
     problem.evaluate(guess, 0.0)  # loads the compiled kernels before the clock starts
     start = time.perf_counter()
-    branch = continue_branch(problem, guess, 0.0, loading.theta_end, settings, progress, parameter_name="theta")
+    if problem.contact is None:
+        branch = continue_branch(problem, guess, 0.0, loading.theta_end, settings, progress, parameter_name="theta")
+        renumberings = 0
+    else:
+        branch, renumberings = _follow_with_contact(problem, guess, loading.theta_end, settings, progress)
     p = len(branch)
     N = problem.N
     points = np.empty((p, N, 3))
@@ -81,17 +150,263 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
         qnorm_err[i] = float(np.max(np.abs(qn - 1.0)))
         moments[i] = problem.loading_moments(u, th)
         if options.stability:
-            eigs[i] = lowest_eigenvalues(problem.evaluate(u, th).jac_x)
-    wall = time.perf_counter() - start
+            J = problem.evaluate(u, th).jac_x
+            if problem.contact_active:
+                # contact couples edges far apart along the ring: the eigenvalues (which no
+                # numbering changes) from the Hessian renumbered for this configuration
+                J = problem.evaluate(problem.reorder(u, th), th).jac_x
+                problem.natural_ordering()
+            eigs[i] = lowest_eigenvalues(J)
     # output nodes ordered by arc length from the first loading point
     s = (problem.s_nodes - ring.loading_points[0].s) % ring.length
     order = np.argsort(s, kind="stable")
     s = s[order]
+    model_data = {"loading_moments": moments, "lowest_eigenvalues": eigs, "unknowns": branch.x,
+                  "edge_lengths_bar": problem.ell, "nodes": N, "stretch_stiffness_bar": k_s}
+    if problem.contact is not None:
+        model_data.update(_contact_data(problem, branch, order, s, renumberings))
+    wall = time.perf_counter() - start
     return result_from_branch(
         branch, model=Model.DER, ring=ring, section=section, material=material, loading=loading, options=options,
         continuation=settings, stiffness=stiffness, wall_seconds=wall, node_s=s, points=points[:, order] * ring.R0,
         frames=frames[:, order], curvature_bar=curvature[:, order], frame_error=qnorm_err,
-        lowest_eigenvalue=eigs[:, 0],
-        model_data={"loading_moments": moments, "lowest_eigenvalues": eigs, "unknowns": branch.x,
-                    "edge_lengths_bar": problem.ell, "nodes": N, "stretch_stiffness_bar": k_s},
+        lowest_eigenvalue=eigs[:, 0], model_data=model_data,
     )
+
+
+def _restart_index(branch: Branch, sense: float, last: int) -> int:
+    """The last point at or before ``last`` that moves in the direction ``sense`` with at
+    least :data:`RESTART_TANGENT` of the piece's largest ``|dtheta/ds|`` and is converged
+    to :data:`RESTART_RESIDUAL` (the restart corrects it at fixed ``theta`` first, where
+    Newton next to a barrier has little room); 0 (the piece's start) if none."""
+    tl = sense * branch.tangent_lam[:last + 1]
+    ok = (tl > 0.0) & (tl >= RESTART_TANGENT * max(float(tl.max()), 0.0))
+    ok &= branch.residual_norm[:last + 1] <= RESTART_RESIDUAL
+    ok = np.flatnonzero(ok)
+    return int(ok[-1]) if len(ok) else 0
+
+
+def _follow_with_contact(problem: DiscreteRingProblem, guess: np.ndarray, theta_end: float,
+                         settings: ContinuationSettings, progress: Callable[[float], None] | None):
+    """:func:`continue_branch` in pieces, for a problem with contact.
+
+    A piece ends, and the next starts from one of its points, when
+
+    - the problem asks for its edges to be renumbered (the piece stops with a step that
+      became too small): renumber and restart at the last point that moves the way the
+      piece was going;
+    - an accepted point's residual exceeds :data:`RESIDUAL_LIMIT` (the engine accepts a
+      Newton iteration that stagnates; next to a barrier that can be far from converged),
+      or the steps became too small: drop the point (the last :data:`STEP_BACK` points)
+      and what follows, and restart at the last good point with :data:`CAREFUL_STEPS`
+      steps :data:`CAREFUL_FACTOR` times smaller (smaller again if that fails too), then
+      with the normal steps;
+    - the path folds back past the piece's start (``TURNED_BACK`` at a turning point in
+      ``theta``): continue from there in the other direction, towards ``theta = 0``, and
+      after the next turning point forward again.
+
+    Returns the joined branch (unknowns in the natural numbering, the problem left in it)
+    and the number of renumberings.
+    """
+    def accepted(fraction: float) -> None:
+        problem.accept()  # the last evaluated configuration is the accepted point
+        if progress is not None:
+            progress(fraction)
+
+    pieces = []
+    x0, lam0, sense = guess, 0.0, 1.0
+    run = settings
+    steps_left = settings.max_steps
+    margin = 1.0
+    renumberings = careful = 0
+    status, message = None, ""
+    problem.guard = problem.watch = True
+    try:
+        for _ in range(MAX_PIECES):
+            branch = continue_branch(problem, x0, lam0, theta_end if sense > 0 else 0.0, run, accepted,
+                                     parameter_name="theta")
+            numbering = problem.free_dofs.copy()
+            x_next = None
+            bad = np.flatnonzero(branch.residual_norm > RESIDUAL_LIMIT)
+            stuck = branch.status is Status.STEP_TOO_SMALL and not problem.reorder_requested and len(branch) > 1
+            if not len(branch):  # the restart point itself failed
+                if problem.reorder_requested and renumberings < MAX_RENUMBERINGS and pieces:
+                    margin *= 2.0
+                    x0 = problem.reorder(x0, lam0, margin)
+                    renumberings += 1
+                    problem.reset_reference(x0, lam0)
+                    continue
+                status, message = branch.status, branch.message
+                break
+            good = int(bad[0]) - 1 if len(bad) and bad[0] > 0 else len(branch) - 1
+            if problem.reorder_requested and branch.status is Status.STEP_TOO_SMALL:
+                i = _restart_index(branch, sense, good)
+                pieces.append((branch, numbering, i + 1))
+                if renumberings == MAX_RENUMBERINGS:
+                    status, message = branch.status, f"{branch.message} (after {renumberings} renumberings)"
+                    break
+                # no progress since the last renumbering: widen the graph that numbers the edges
+                margin = 2.0 * margin if i == 0 else 1.0
+                x_next = problem.reorder(branch.x[i], float(branch.lam[i]), margin)
+                renumberings += 1
+            elif (len(bad) and bad[0] > 0) or stuck:
+                # the last good point, a few points back from a failure (the points just
+                # before a Newton failure are often the least converged)
+                i = _restart_index(branch, sense, good if len(bad) else max(good - STEP_BACK, 0))
+                pieces.append((branch, numbering, i + 1))
+                careful += 1
+                if careful > MAX_CAREFUL:
+                    status = Status.STEP_TOO_SMALL
+                    where = float(branch.lam[bad[0]] if len(bad) else branch.lam[-1])
+                    message = (f"{branch.message if stuck else 'Newton stagnated'} near theta = {where:.6g}, "
+                               f"also with steps {CAREFUL_FACTOR ** MAX_CAREFUL:g} times the normal ones")
+                    break
+            elif careful and branch.status is Status.MAX_STEPS:
+                i = len(branch) - 1  # past the difficult stretch: normal steps again
+                pieces.append((branch, numbering, i + 1))
+                careful = 0
+            elif branch.status is Status.TURNED_BACK and (lam0 > 0.0 or sense < 0) and len(branch) > 1:
+                i = len(branch) - 1
+                pieces.append((branch, numbering, i + 1))
+                sense = -sense
+            else:
+                pieces.append((branch, numbering, len(branch)))
+                if sense < 0 and branch.status is Status.COMPLETED:  # folded back all the way to the flat ring
+                    status, message = Status.TURNED_BACK, "the branch turned back to theta = 0"
+                break
+            steps_left -= i
+            x0 = branch.x[i] if x_next is None else x_next
+            lam0 = float(branch.lam[i])
+            problem.reset_reference(x0, lam0)
+            if steps_left < 1:
+                status, message = Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at theta = {lam0:.6g}"
+                break
+            if careful:
+                factor = CAREFUL_FACTOR ** careful
+                run = dataclasses.replace(settings, max_step=settings.max_step * factor,
+                                          max_lam_step=settings.max_lam_step * factor,
+                                          initial_step=min(settings.initial_step, settings.max_step * factor),
+                                          max_steps=min(CAREFUL_STEPS, steps_left))
+            else:
+                step = float(branch.s[i] - branch.s[i - 1]) if i > 0 else settings.initial_step
+                run = dataclasses.replace(settings, initial_step=min(max(step, settings.min_step), settings.max_step),
+                                          max_steps=steps_left)
+        else:
+            status, message = Status.MAX_STEPS, f"the path was cut into more than {MAX_PIECES} pieces"
+    finally:
+        problem.guard = problem.watch = False
+    problem.natural_ordering()
+    return _joined(pieces, problem, status, message), renumberings
+
+
+def _joined(pieces, problem: DiscreteRingProblem, status: Status | None = None, message: str = "") -> Branch:
+    """One branch from the kept parts of the pieces (each restarts at the previous one's
+    last kept point, which it repeats), unknowns and tangents in the natural numbering;
+    the status and message of the last piece unless given.
+
+    The special points are found again on the joined columns, by the engine's rule (a
+    sign change of ``dtheta/ds`` is a turning point, located on the cubic Hermite
+    ``theta(s)``; else a sign change of ``det R_x`` a branch point): a restarted piece
+    recomputes ``det R_x`` at its start, whose sign next to a singular Jacobian need not
+    be the one the previous piece recorded there.
+    """
+    canonical = problem.canonical_dofs
+    size = 7 * problem.N
+    cols: dict[str, list] = {k: [] for k in ("lam", "s", "x", "tx", "tl", "obs", "obs_ds", "det", "it", "res")}
+    s_offset = 0.0
+    evaluations = 0
+    pieces = [piece for piece in pieces if len(piece[0])] or pieces[:1]
+    for n, (br, numbering, keep) in enumerate(pieces):
+        first = 0 if n == 0 else 1
+        keep = max(keep, first) if len(br) else 0
+        sl = slice(first, keep)
+
+        def natural(v, numbering=numbering):
+            full = np.zeros((v.shape[0], size))
+            full[:, numbering] = v
+            return full[:, canonical]
+
+        cols["lam"].append(br.lam[sl])
+        cols["s"].append(br.s[sl] + s_offset)
+        cols["x"].append(natural(br.x[sl]))
+        cols["tx"].append(natural(br.tangent_x[sl]))
+        cols["tl"].append(br.tangent_lam[sl])
+        cols["obs"].append(br.observables[sl])
+        cols["obs_ds"].append(br.observables_ds[sl])
+        cols["det"].append(br.det_sign[sl])
+        cols["it"].append(br.iterations[sl])
+        cols["res"].append(br.residual_norm[sl])
+        evaluations += br.evaluations
+        if keep:
+            s_offset += float(br.s[keep - 1])
+    last = pieces[-1][0]
+    lam, arc, tl = np.concatenate(cols["lam"]), np.concatenate(cols["s"]), np.concatenate(cols["tl"])
+    det = np.concatenate(cols["det"])
+    special = []
+    for i in range(len(lam) - 1):
+        h = arc[i + 1] - arc[i]
+        if tl[i] * tl[i + 1] < 0.0:
+            ma, mb = tl[i] * h, tl[i + 1] * h
+            roots = hermite_stationary_points(lam[i], lam[i + 1], ma, mb, imag_tol=1e-12)
+            u = roots[0] if roots else ma / (ma - mb)
+            special.append(SpecialPoint(SpecialPointKind.TURNING_POINT, i, float(arc[i] + u * h),
+                                        float(hermite(lam[i], lam[i + 1], ma, mb, u))))
+        elif det[i] != det[i + 1]:
+            special.append(SpecialPoint(SpecialPointKind.BRANCH_POINT, i, float(arc[i] + 0.5 * h),
+                                        float(0.5 * (lam[i] + lam[i + 1]))))
+    parity = (np.concatenate([[0], np.cumsum(det[1:] != det[:-1])]) % 2).astype(int) if len(det) else det
+    return Branch(lam=lam, s=arc, x=np.concatenate(cols["x"]), tangent_x=np.concatenate(cols["tx"]), tangent_lam=tl,
+                  observables=np.concatenate(cols["obs"]), observables_ds=np.concatenate(cols["obs_ds"]),
+                  det_sign=det, stability_parity=parity, iterations=np.concatenate(cols["it"]),
+                  residual_norm=np.concatenate(cols["res"]), special_points=special,
+                  status=last.status if status is None else status, message=message if status is not None
+                  else last.message, evaluations=evaluations)
+
+
+def _contact_data(problem: DiscreteRingProblem, branch: Branch, order: np.ndarray, node_s: np.ndarray,
+                  renumberings: int) -> dict:
+    """The ``contact_*`` entries of ``model_data`` (see the module docstring)."""
+    p, N = len(branch), problem.N
+    inverse = np.empty(N, dtype=np.int64)
+    inverse[order] = np.arange(N)
+    count = np.zeros(p, dtype=np.int64)
+    min_gap = np.full(p, np.inf)
+    energy = np.zeros(p)
+    forces = np.zeros((p, N, 3))
+    report = None
+    for i, (u, th) in enumerate(zip(branch.x, branch.lam)):
+        report = problem.contact_report(u, th)
+        count[i] = len(report.active_pairs)
+        min_gap[i] = report.min_gap
+        energy[i] = report.energy
+        forces[i] = report.forces[order]
+    geometry = problem.contact.geometry
+    _, factors = problem.contact.deployed_pairs
+    out = {"contact_pairs": count, "contact_min_gap": min_gap, "contact_energy_bar": energy,
+           "contact_forces_bar": forces,
+           "contact_distance_bar": np.array([geometry.in_plane, geometry.out_of_plane]),
+           "contact_barrier_width": geometry.width, "contact_force_scale": geometry.force_scale,
+           "contact_renumberings": renumberings, "contact_reduced_pairs": int(np.sum(factors > 0)),
+           "contact_left_out_pairs": int(np.sum(factors == 0))}
+    touching = np.zeros(0, dtype=np.int64) if report is None else np.flatnonzero(report.gaps < geometry.width)
+    pairs = report.pairs[touching] if report is not None else np.zeros((0, 2), dtype=np.int64)
+    closest = report.closest[touching] if report is not None else np.zeros((0, 2))
+    separation = np.zeros((len(pairs), 3))
+    arc = np.zeros((len(pairs), 2))
+    if len(pairs):
+        X = problem.full_vector(branch.x[-1], float(branch.lam[-1])).reshape(N, 7)[:, :3]
+        j, k = pairs[:, 0], pairs[:, 1]
+        pa = X[j] + closest[:, :1] * (X[(j + 1) % N] - X[j])
+        pb = X[k] + closest[:, 1:] * (X[(k + 1) % N] - X[k])
+        separation = pb - pa
+        L = problem.ring.length
+        ends = []
+        for e, t in ((j, closest[:, 0]), (k, closest[:, 1])):
+            a, b = node_s[inverse[e]], node_s[inverse[(e + 1) % N]]
+            ends.append((a + t * ((b - a) % L)) % L)
+        arc = np.stack(ends, axis=1)
+    out.update({"contact_end_pairs": inverse[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.int64),
+                "contact_end_gaps": report.gaps[touching] if report is not None else np.zeros(0),
+                "contact_end_stacking": report.stacking[touching] if report is not None else np.zeros(0),
+                "contact_end_separation_bar": separation, "contact_end_s": arc})
+    return out

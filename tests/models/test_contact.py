@@ -1,0 +1,391 @@
+"""Self-contact of the full-ring discrete rod (issue 12): the barrier itself, consistency, no penetration.
+
+Meshes are coarse (120 nodes per layer) so that the file runs in a few minutes; the
+stability eigenvalues are left out where a test does not look at them.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse
+
+from ringfold import (
+    Loading,
+    Material,
+    Model,
+    PolygonRing,
+    Section,
+    Stiffness,
+    fold,
+    summarize,
+)
+from ringfold.der import ContactOptions, DEROptions
+from ringfold.der import contact as C
+from ringfold.der.model import DiscreteRingProblem
+from ringfold.der.solve import stretch_stiffness_bar
+from ringfold.geometry import CoiledPolygonRing, admissible_curvature_range
+from ringfold.ring_file import ring_from_dict
+from ringfold.testing import check_path_invariants
+
+STIFF = Stiffness(Section(), Material())
+T_BAR, H_BAR = Section().thickness / 0.2, Section().height / 0.2  # t / R0, h / R0 of the default specimen
+
+#: The ring file of the issue: two semicircles joined by two straight lines (``ring_file``'s
+#: own example, loaded at the start of an arc and half-way round, so not mirror-symmetric).
+STADIUM = {"name": "stadium", "R0": 200,
+           "pieces": [{"arc": {"radius": 100, "angle": 180}}, {"line": {"length": 150}},
+                      {"arc": {"radius": 100, "angle": 180}}, {"line": {"length": 150}}],
+           "loading": [{"at": 0.0, "sense": -1}, {"at": 0.5, "sense": -1}]}
+
+
+def _problem(ring, nodes=60, contact=True, **kw):
+    return DiscreteRingProblem(ring, STIFF.alpha, STIFF.beta, stretch_stiffness_bar(ring, Section(), Material(), STIFF),
+                               DEROptions(nodes=nodes, contact=contact, **kw))
+
+
+@pytest.fixture(scope="module")
+def contact_folds():
+    cache = {}
+
+    def get(ring, nodes_per_layer=120, **contact):
+        key = (ring, nodes_per_layer, tuple(sorted(contact.items())))
+        if key not in cache:
+            options = DEROptions(nodes=nodes_per_layer * ring.layers, stability=False,
+                                 contact=ContactOptions(**contact))
+            cache[key] = fold(ring, model=Model.DER, options=options)
+        return cache[key]
+
+    return get
+
+
+# --- the contact model itself -----------------------------------------------------------------
+def _strands(offset, twist=0.0, slide=0.0, nodes=12, spacing=0.03):
+    """Two straight strands along E3 (nodes 0..5 and 6..11, joined by two long closing
+    edges that are never candidates): B is ``offset`` (3,) away from A, slid by ``slide``
+    along its axis, its frame turned by ``twist`` about its tangent. Frames: e1 = E1,
+    e2 = E2 (e3 = E3)."""
+    X = np.zeros((nodes, 3))
+    half = nodes // 2
+    X[:half, 2] = spacing * np.arange(half)
+    X[half:, 2] = spacing * np.arange(half)[::-1] + slide
+    X[half:] += offset
+    # edges of A point along +E3, edges of B along -E3 (B runs back): e1 = E1 for both
+    qA = np.array([1.0, 0.0, 0.0, 0.0])
+    qB = np.array([0.0, 1.0, 0.0, 0.0])  # half turn about E1: e1 = E1, e2 = -E2, e3 = -E3
+    Q = np.tile(qA, (nodes, 1))
+    Q[half:] = qB
+    if twist:
+        c, s = math.cos(0.5 * twist), math.sin(0.5 * twist)
+        Q[half:] = [qB[0] * c - qB[3] * s, qB[1] * c + qB[2] * s, qB[2] * c - qB[1] * s, qB[3] * c + qB[0] * s]
+    return X, Q
+
+
+def _model(nodes=12, spacing=0.03, **contact):
+    g = ContactOptions(**contact)
+    in_plane, out_of_plane = g.distance or (Section().thickness, Section().height)
+    geometry = C.ContactGeometry(in_plane / 0.2, out_of_plane / 0.2, g.barrier_width, g.force_scale)
+    far = np.c_[np.zeros(nodes), np.zeros(nodes), 10.0 * np.arange(nodes)]  # nothing deployed-close
+    return C.SelfContact(geometry, np.full(nodes, spacing), far, np.tile([1.0, 0, 0, 0], (nodes, 1)))
+
+
+def _contact_state(model, X, Q):
+    pairs = np.array([(j, k) for j in range(5) for k in range(6, 11)], dtype=np.int64)
+    factor = np.ones(len(pairs))
+    energy, active, _, _ = model.values(X, Q, pairs, factor)
+    N = len(X)
+    grad = np.zeros(7 * N)
+    E, rows, cols, vals, nnz, _, forces = model.assemble(X, Q, pairs[active], factor[active], np.arange(7 * N),
+                                                           np.zeros(7 * N), grad, np.zeros(7 * N))
+    H = scipy.sparse.coo_matrix((vals[:nnz], (rows[:nnz], cols[:nnz])), shape=(7 * N, 7 * N)).toarray()
+    return float(energy.sum()), E, grad, H, forces
+
+
+@pytest.mark.parametrize("direction, twist, distance", [
+    ((0.0, 1.0, 0.0), 0.0, T_BAR),                          # side by side in the plane: t
+    ((1.0, 0.0, 0.0), 0.0, H_BAR),                          # stacked out of the plane: h
+    ((1.0, 0.0, 0.0), 0.5 * math.pi, 0.5 * (T_BAR + H_BAR)),  # one strip across the other: (t + h) / 2
+])
+def test_two_straight_strands_pressed_together(direction, twist, distance):
+    """Two parallel straight strands at centreline distance ``d``: the contact distance
+    follows from the section in each direction, every sample of the overlap feels one
+    barrier (the windows add up to one), so the total force is
+    ``n Phi'(gamma) / D`` with ``gamma = d / D - 1``, and it is internal (statics)."""
+    model = _model()
+    width, kappa = model.geometry.width, model.prm[C._KAPPA]
+    n = np.asarray(direction)
+    for x in (0.3, 0.7):  # gap fraction of the barrier width
+        d = distance * (1.0 + x * width)
+        X, Q = _strands(d * n, twist)
+        E, E_assembled, _, _, forces = _contact_state(model, X, Q)
+        # samples of the overlap, each against the other strand's lines: the 4 inner nodes
+        # and 5 edge midpoints of each strand feel one barrier (their windows add up to
+        # one), the 2 end nodes a quarter (half a node, and the window half-way through
+        # its transition there): 2 * (4 + 5 + 2 / 4) = 19
+        samples = 19.0
+        b, db, _ = C.barrier(x, C.BARRIER_LOW)
+        assert E == pytest.approx(E_assembled, rel=1e-12)
+        # exact for straight strands (the gauge of a separation along a section axis is
+        # d / D), up to the round-off of the dot products (1e-12 relative)
+        assert E == pytest.approx(samples * kappa * b, rel=1e-9)
+        push = float((forces[6:] @ n).sum())  # on strand B, away from A
+        assert push == pytest.approx(-samples * kappa * db / (width * distance), rel=1e-9)
+        # statics: the contact forces are internal, no net force and no net moment
+        assert np.abs(forces.sum(axis=0)).max() < 1e-12 * abs(push)
+        assert np.abs(np.cross(X, forces).sum(axis=0)).max() < 1e-10 * abs(push)
+
+
+@pytest.mark.parametrize("case", ["crossing", "parallel", "blend", "twisted"])
+def test_contact_gradient_and_hessian_are_exact(case):
+    """Finite differences of the compiled energy, gradient and Hessian, in every regime of
+    the weights (edge-edge for crossing edges, point-line for parallel ones, both in the
+    mollifier's blend) and with frames turned against each other."""
+    rng = np.random.default_rng(11)
+    model = _model()
+    phi, offset, twist = {"crossing": (1.2, (0.0104, 0, 0), 0.0), "parallel": (0.02, (0, 0.0026, 0), 0.0),
+                          "blend": (0.45, (0.0104, 0, 0), 0.0), "twisted": (0.0, (0.0103, 0, 0), 0.7)}[case]
+    X, Q = _strands(offset, twist)
+    # turn strand B by phi about E1 through its middle, so that it crosses A there, and
+    # shake everything a little
+    c, s = math.cos(phi), math.sin(phi)
+    rot = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    middle = X[6:].mean(axis=0)
+    X[6:] = (X[6:] - middle) @ rot.T + middle
+    X += 1e-4 * rng.standard_normal(X.shape)
+    Q += 1e-3 * rng.standard_normal(Q.shape)
+    E0, _, g, H, _ = _contact_state(model, X, Q)
+    assert E0 > 0 and np.abs(H - H.T).max() < 1e-10 * np.abs(H).max()
+    d = rng.standard_normal(X.size + Q.size)
+    N = len(X)
+
+    def shifted(h):
+        z = np.concatenate([X, Q], axis=1).ravel() + h * d
+        Z = z.reshape(N, 7)
+        return _contact_state(model, np.ascontiguousarray(Z[:, :3]), np.ascontiguousarray(Z[:, 3:]))
+
+    h = 1e-7  # central differences: truncation ~ h^2 |E'''|, round-off ~ eps |E'| / h
+    (Ep, _, gp, _, _), (Em, _, gm, _, _) = shifted(h), shifted(-h)
+    assert (Ep - Em) / (2 * h) == pytest.approx(g @ d, rel=1e-6)
+    assert np.abs((gp - gm) / (2 * h) - H @ d).max() < 1e-6 * np.abs(H @ d).max()
+
+
+def test_problem_derivatives_and_work_conjugacy_with_active_contact(contact_folds):
+    """The whole problem at a contact state (the straight hexagon folded to pi, its loading
+    corners pressed together, shaken): exact Hessian, ``dR/dtheta`` and ``dU/dtheta = 4 M``
+    with the contact energy in ``U``."""
+    ring = PolygonRing(6, 0.0)
+    result = contact_folds(ring)
+    pb = _problem(ring, nodes=120)
+    rng = np.random.default_rng(5)
+    theta = float(result.path.theta[-1])
+    u = result.model_data["unknowns"][-1] + 1e-6 * rng.standard_normal(pb.size)
+    ev = pb.evaluate(u, theta)
+    assert pb.contact_active > 0 and pb.energy_terms(u, theta)[4] > 0
+    d = rng.standard_normal(pb.size)
+    h = 1e-7
+    dg = (pb.evaluate(u + h * d, theta).residual - pb.evaluate(u - h * d, theta).residual) / (2 * h)
+    # the stiff stretching (1e7) and the barrier set the round-off: 1e-6 relative
+    assert np.abs(dg - ev.jac_x @ d).max() < 1e-6 * np.abs(ev.jac_x @ d).max()
+    dgt = (pb.evaluate(u, theta + h).residual - pb.evaluate(u, theta - h).residual) / (2 * h)
+    assert np.abs(dgt - ev.jac_lam).max() < 1e-6 * np.abs(ev.jac_lam).max()
+
+    def U(th):
+        return pb.energy_terms(u, th).sum()
+
+    assert (U(theta + h) - U(theta - h)) / (2 * h) == pytest.approx(4 * ev.observables[0], rel=1e-6)
+
+
+def test_a_straight_motion_through_a_strand_is_caught():
+    """The guard against tunnelling: moving strand B straight through strand A in one
+    update (both end configurations apart) is a crossing; moving it alongside is not."""
+    model = _model()
+    X0, _ = _strands((0.0, 2 * T_BAR, 0.0))
+    X1, _ = _strands((0.0, -2 * T_BAR, 0.0))
+    X2, _ = _strands((0.0, 3 * T_BAR, 0.0), slide=0.01)
+    assert model.crosses(X0, X1)
+    assert not model.crosses(X0, X2)
+
+
+# --- consistency with the contact-free model ----------------------------------------------------
+def test_contact_never_active_changes_nothing():
+    """The straight hexagon folded to theta = 2.2, before any strands come within reach:
+    with contact on, every number equals the contact-free fold's (bit for bit: contact
+    adds exact zeros and keeps the natural numbering)."""
+    loading = Loading(theta_end=2.2)
+    plain = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=120), loading=loading)
+    touch = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=120, contact=True), loading=loading)
+    assert touch.model_data["contact_pairs"].max() == 0
+    assert np.min(touch.model_data["contact_min_gap"]) > 5  # the closest strands are > 5 contact distances apart
+    assert len(touch.path) == len(plain.path)
+    for name in ("theta", "moment_bar", "energy_bar", "arclength", "residual_norm"):
+        assert np.array_equal(getattr(touch.path, name), getattr(plain.path, name)), name
+    assert np.array_equal(touch.points, plain.points)
+    # the eigenvalues come from ARPACK with a random start vector: two contact-free runs
+    # differ by ~1e-11 already (measured 1e-11 of 0.02)
+    np.testing.assert_allclose(touch.path.lowest_eigenvalue, plain.path.lowest_eigenvalue, rtol=1e-8)
+    check_path_invariants(touch)
+
+
+def test_work_conjugacy_along_a_path_with_active_contact(contact_folds):
+    """The straight hexagon's fold presses its loading corners together from theta ~ 2.43:
+    ``dU/ds = 4 M dtheta/ds`` along the whole path with the contact energy in ``U``."""
+    result = contact_folds(PolygonRing(6, 0.0))
+    md = result.model_data
+    assert result.status.ok and md["contact_pairs"][-1] > 0
+    assert md["contact_energy_bar"][-1] > 0
+    check_path_invariants(result)  # includes work conjugacy to 1e-5 of max |dU/ds|
+    p = result.path
+    active = md["contact_pairs"] > 0
+    scale = np.abs(p.denergy_ds).max()
+    assert np.abs(p.denergy_ds - 4 * p.moment_bar * p.dtheta_ds)[active].max() < 1e-5 * scale
+    # the contact forces are internal: they add up to nothing at every point
+    forces = md["contact_forces_bar"]
+    assert np.abs(forces.sum(axis=1)).max() < 1e-9 * np.abs(forces).max()
+
+
+def test_end_state_reports_where_strands_touch(contact_folds):
+    """The model_data keys of a contact fold: per point and per node, and the touching
+    pairs of the end state (the straight hexagon's loading corners pressed together side by
+    side, and its mid-sides s = L/4, 3L/4 on each other)."""
+    result = contact_folds(PolygonRing(6, 0.0))
+    md = result.model_data
+    p, N = len(result.path), len(result.node_s)
+    assert md["contact_pairs"].shape == (p,) and md["contact_min_gap"].shape == (p,)
+    assert md["contact_forces_bar"].shape == (p, N, 3) and md["contact_energy_bar"].shape == (p,)
+    pairs = md["contact_end_pairs"]
+    assert len(pairs) > 0 and md["contact_end_gaps"].shape == (len(pairs),)
+    assert np.all(md["contact_end_gaps"] < md["contact_barrier_width"])
+    assert md["contact_end_separation_bar"].shape == (len(pairs), 3)
+    # the loading points are at s = 0 and L / 2: their corners (rc = 0.025 R0, a few edges)
+    # are pressed together, pair by pair (arc lengths within 2 % of the ring of them)
+    L = result.ring.length
+    s = md["contact_end_s"] / L
+    near = np.abs(((2 * s + 0.5) % 1.0) - 0.5) / 2  # distance to 0 or 1/2, in units of L
+    assert np.any(np.all(near < 0.02, axis=1))
+    # corner A lies beside corner B in the ring's plane (their separation along the
+    # thickness: out-of-plane share 0), the mid-sides between them partly stacked
+    at_corners = np.all(near < 0.02, axis=1)
+    assert np.all(md["contact_end_stacking"][at_corners] < 0.05)
+    # the forces act where the strands touch: every node with a contact force belongs to
+    # a touching pair
+    loaded = np.flatnonzero(np.linalg.norm(md["contact_forces_bar"][-1], axis=1) > 1e-9)
+    assert set(loaded) <= set(pairs.ravel()) | set((pairs + 1).ravel() % N)
+    np.testing.assert_allclose(md["contact_distance_bar"], [T_BAR, H_BAR])
+
+
+def test_bad_contact_options():
+    with pytest.raises(ValueError, match="distance"):
+        ContactOptions(distance=(1e-3, -1.0))
+    with pytest.raises(ValueError, match="barrier_width"):
+        ContactOptions(barrier_width=0.0)
+    with pytest.raises(ValueError, match="force_scale"):
+        ContactOptions(force_scale=-1.0)
+    with pytest.raises(ValueError, match="contact"):
+        DEROptions(contact="on")
+    assert DEROptions(contact=True).contact == ContactOptions()
+    assert DEROptions(contact=False).contact is None
+    assert ContactOptions(distance=1e-3).distance == (1e-3, 1e-3)
+    # the refined mesh keeps the contact
+    refined = DEROptions(nodes=100, contact=True).refined(2.0, PolygonRing(6, 0.0))
+    assert refined.nodes == 200 and refined.contact == ContactOptions()
+
+
+def test_convergence_as_the_barrier_tightens():
+    """The straight hexagon with its loading corners pressed together: halving the barrier
+    width halves the error of U and M at theta = pi (observed order 1; measured 1.00 to
+    1.10 over widths 1 to 1/16 at this mesh), and the end gap follows the width."""
+    widths = (0.5, 0.25, 0.125)
+    ends = []
+    for w in widths:
+        r = fold(PolygonRing(6, 0.0), model=Model.DER,
+                 options=DEROptions(nodes=120, stability=False, contact=ContactOptions(barrier_width=w)))
+        assert r.status.ok
+        ends.append((r.path.energy_bar[-1], r.path.moment_bar[-1], r.model_data["contact_min_gap"][-1] / w))
+    ends = np.array(ends)
+    for column in (0, 1):
+        d = np.abs(np.diff(ends[:, column]))
+        order = math.log2(d[0] / d[1])
+        print(f"\nbarrier widths {widths}: {'UM'[column]} differences {d}, observed order {order:.2f}")
+        assert 0.8 < order < 1.3  # first order: the pressed gap is a fixed fraction of the width
+    # the pressed corners sit at the same fraction of the barrier width (~0.4) whatever it is
+    assert np.ptp(ends[:, 2]) < 0.05
+
+
+# --- no penetration along the paths ----------------------------------------------------------------
+def _min_gap(result):
+    return float(np.min(result.model_data["contact_min_gap"]))
+
+
+def test_stadium_does_not_pass_through_itself(contact_folds):
+    """The issue's stadium passes through itself without contact (and is called foldable,
+    19.9 % packing). With contact its strands meet at theta ~ 2.51 and the path cannot go
+    on through them: it folds back (measured: up to theta = 2.59, then back to the flat
+    ring) while every gap stays open (measured min gap +0.42 of the contact distance)."""
+    ring = ring_from_dict(STADIUM)
+    result = contact_folds(ring)
+    check_path_invariants(result)
+    md = result.model_data
+    first = result.path.theta[np.flatnonzero(md["contact_pairs"])[0]]
+    assert 2.4 < first < 2.6
+    # the barrier keeps every converged state out of contact: gap >= 0 (0 = touching)
+    assert _min_gap(result) >= 0.0
+    assert result.path.theta.max() < math.pi - 0.3  # it never reaches the folded state
+
+
+def test_concave_limit_hexagon_does_not_pass_through_itself(contact_folds):
+    """The single-layer hexagon at its concave limit: its hairpin corners' legs meet at
+    theta ~ 1.97; with contact it still turns inside out (one loop) without any strand
+    passing another (measured min gap +0.21)."""
+    ring = PolygonRing(6, admissible_curvature_range(6)[0])
+    result = contact_folds(ring)
+    check_path_invariants(result)
+    assert result.status.ok
+    assert result.model_data["contact_pairs"].max() > 0
+    assert _min_gap(result) >= 0.0
+    s = summarize(result)
+    assert s.loops == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sides, c", [(4, -1.0), (6, 0.0)])
+def test_double_layer_rings_do_not_pass_through_themselves(contact_folds, sides, c):
+    """The double-layer square (c = -1) and hexagon (c = 0): the deployed layers are in the
+    barrier's reach from the start (their offset is below h almost everywhere, so their
+    contact distance is reduced to keep the deployed ring stress-free, and left out where
+    they pass through each other); along the path no other pair closes beyond it
+    (measured min gaps: square +0.28, up to theta = 1.05 where the path stops at a branch
+    point; hexagon +0.03, to pi)."""
+    ring = CoiledPolygonRing(sides, 2, c)
+    result = contact_folds(ring)
+    check_path_invariants(result, residual_tol=1e-3, frame_tol=1e-3)
+    md = result.model_data
+    assert md["contact_pairs"][1:].min() > 0  # the layers touch all along
+    assert md["contact_reduced_pairs"] > 0 and md["contact_left_out_pairs"] > 0
+    assert _min_gap(result) >= 0.0
+    assert result.path.theta.max() > 1.0
+
+
+@pytest.mark.slow
+def test_double_layer_square_near_its_convex_limit_does_not_fold():
+    """The double-layer square at c = 2.41 (convex limit 2.4142). Without contact its path
+    runs through itself to pi (self-intersecting end). With contact the branch from the
+    flat ring never reaches the folded state: it climbs to theta ~ 3.03 through a series
+    of folds and turns back, with every gap open (measured: theta_max = 3.034 after 1332
+    steps, min gap +0.004 over the whole 4558-point path). The test follows it until it
+    has turned back."""
+    import dataclasses
+
+    from ringfold.der.solve import DEFAULT_CONTINUATION
+
+    ring = CoiledPolygonRing(4, 2, 2.41)
+    settings = dataclasses.replace(DEFAULT_CONTINUATION, max_steps=1400)
+    result = fold(ring, model=Model.DER, options=DEROptions(nodes=240, stability=False, contact=True),
+                  continuation=settings)
+    check_path_invariants(result, residual_tol=1e-3, frame_tol=1e-3)
+    p = result.path
+    top = int(np.argmax(p.theta))
+    assert 2.9 < p.theta[top] < math.pi - 0.05      # never folded
+    assert p.theta[-1] < p.theta[top] - 0.01       # and on its way back
+    assert any(sp.kind.value == "turning_point" and sp.index >= top - 1 for sp in result.special_points)
+    assert _min_gap(result) >= 0.0
+    assert result.model_data["contact_pairs"][top] > 0
