@@ -11,11 +11,12 @@ turns, a declared symmetry holds, distinct loading points) are the ring's own
 (:class:`~ringfold.geometry.ArcChainRing`).
 
 Format (lengths in millimetres, angles in degrees, positive arcs turn left; the chain
-starts at the first loading point)::
+starts at the first loading point), for example a stadium loaded at the middles of its arcs::
 
     {"name": "stadium", "R0": 200,
-     "pieces": [{"arc": {"radius": 100, "angle": 180}}, {"line": {"length": 150}},
-                {"arc": {"radius": 100, "angle": 180}}, {"line": {"length": 150}}],
+     "pieces": [{"arc": {"radius": 100, "angle": 90}}, {"line": {"length": 150}},
+                {"arc": {"radius": 100, "angle": 180}}, {"line": {"length": 150}},
+                {"arc": {"radius": 100, "angle": 90}}],
      "loading": [{"at": 0.0, "sense": -1}, {"at": 0.5, "sense": -1}],
      "symmetric": true}
 """

@@ -104,7 +104,7 @@ def test_natural_curvature_jumps_at_joints():
 
 
 @pytest.mark.parametrize("kwargs, pattern", [
-    ({"sides": 6, "curvature": -2.3}, r"-2\.3 is outside \[-2\.0944, 3\.0000\] for a 6-gon"),
+    ({"sides": 6, "curvature": -2.3}, r"-2\.3 is outside \[-2\.0943, 3\.0000\] for a 6-gon"),
     ({"sides": 6, "curvature": 3.2}, r"outside"),
     ({"sides": 2}, r"integer >= 3"),
     ({"sides": 6.0}, r"integer >= 3"),

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import click
 
-from ..fe.calibration import CalibrationError
 from ..units import MM
 from .build import build_specs, usage_error
 from .options import OUTPUT_FILE, OUTPUT_FOLDER, pop_ring_values, ring_section_material_options
@@ -111,7 +110,7 @@ def export(out_path, element_size, corner_elements, part, full_ring, step_time, 
 
     nu = None
     if options.torsion_calibration is TorsionCalibration.TWIST_TEST:
-        from ..fe.calibration import calibrate_torsion
+        from ..fe.calibration import CalibrationError, calibrate_torsion
 
         exe = _find_ccx(ccx_path)
         try:
@@ -133,6 +132,7 @@ def _check_timeout(timeout) -> None:
 
 
 def _run_fe(ring, section, material, options, exe, folder, timeout, show):
+    from ..fe.calibration import CalibrationError
     from ..fe.solve import solve
 
     if show:

@@ -30,6 +30,22 @@ def _names():
     return [*BUILTIN_STUDIES, "all"]
 
 
+class _StudyName(click.Choice):
+    """A choice among the built-in studies, listed only when needed (not at import: the
+    catalog imports the numerics, which ``ringfold --help`` should not load)."""
+
+    def __init__(self):
+        super().__init__([])
+
+    @property
+    def choices(self):
+        return _names()
+
+    @choices.setter
+    def choices(self, value):
+        pass
+
+
 def _bar(show: bool, length: int, label: str):
     return count_bar(show, length, label, item=True)
 
@@ -77,7 +93,7 @@ def _export_run(run, out: Path, frames: int) -> list[Path]:
 
 
 @click.command()
-@click.argument("name", required=False, type=click.Choice(_names()))
+@click.argument("name", required=False, type=_StudyName())
 @click.option("--spec", "spec_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="Your own study: a TOML or YAML list of rings (see README).")
 @click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
