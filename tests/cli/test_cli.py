@@ -172,3 +172,24 @@ def test_the_printed_limits_are_accepted(tmp_path):
         ok = CliRunner().invoke(main, ["fold", "--curvature", str(c), "--json", "--no-figures", "--out",
                                        str(tmp_path / str(c))])
         assert ok.exit_code in (0, 1), ok.output  # folded (a limit may fail to reach pi), not refused
+
+
+@pytest.mark.slow
+def test_fold_with_contact_reports_gaps_that_never_go_negative(tmp_path):
+    res = run(["fold", "--polygon", "6", "--curvature", "-2.09", "--model", "der", "--nodes", "120", "--contact",
+               "--json", "--no-figures", "--out", str(tmp_path)])
+    assert res.exit_code in (0, 1), res.output
+    data = json.loads(res.output)
+    assert data["contact"]["min_gap"] is not None and data["contact"]["min_gap"] >= 0.0
+    assert data["contact"]["max_pairs"] > 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--contact"], "--model der"),
+    (["--model", "der", "--contact-width", "0.3"], "add --contact"),
+    (["--model", "der", "--contact", "--contact-width", "3"], "barrier_width"),
+    (["--model", "der", "--contact", "--contact-force", "-1"], "force_scale"),
+])
+def test_contact_options_are_checked(args, message, tmp_path):
+    res = CliRunner().invoke(main, ["fold", "--polygon", "6", "--out", str(tmp_path)] + args)
+    assert res.exit_code == 2 and message in res.output, res.output

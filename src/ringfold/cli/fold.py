@@ -37,7 +37,15 @@ __all__ = ["fold", "range_", "validate"]
 @click.option("--nodes", type=int, default=None, help="Nodes of the full-ring model (default 240 per layer).")
 @click.option("--perturbation", type=float, default=0.0,
               help="Symmetry-breaking curvature imperfection of the full-ring model, in 1/R0.")
-def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring_options):
+@click.option("--contact", is_flag=True,
+              help="Self-contact in the full-ring model: strands touch at t side by side and h stacked instead of "
+                   "passing through each other (slower, about 3 times).")
+@click.option("--contact-width", type=float, default=None,
+              help="Barrier range of the contact as a fraction of the contact distance, in (0, 2] (default 0.5).")
+@click.option("--contact-force", type=float, default=None,
+              help="Force scale of the contact barrier in GJ/R0^2 (default 1).")
+def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contact, contact_width, contact_force,
+         **ring_options):
     """Fold one ring from theta = 0 to pi and summarize it.
 
     Example: ringfold fold --polygon 6 --curvature -1.8
@@ -50,15 +58,21 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring
 
     model = Model(model)
     options = None
+    if (contact_width is not None or contact_force is not None) and not contact:
+        raise click.UsageError("--contact-width and --contact-force set up the contact: add --contact")
     if model is Model.DER:
-        from ..der import DEROptions
+        from ..der import ContactOptions, DEROptions
 
         try:
-            options = DEROptions(nodes=nodes, perturbation=perturbation)
+            contact_options = None
+            if contact:
+                contact_options = ContactOptions(**{k: v for k, v in (("barrier_width", contact_width),
+                                                                      ("force_scale", contact_force)) if v is not None})
+            options = DEROptions(nodes=nodes, perturbation=perturbation, contact=contact_options)
         except ValueError as exc:
             raise usage_error(exc) from None
-    elif nodes is not None or perturbation:
-        raise click.UsageError("--nodes and --perturbation apply to the full-ring model: add --model der")
+    elif nodes is not None or perturbation or contact:
+        raise click.UsageError("--nodes, --perturbation and --contact apply to the full-ring model: add --model der")
     require_applicable(ring, model, options)
     _check_fold(ring, section, model, options)
     prepare_output_folder(out_dir)
@@ -70,15 +84,26 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, **ring
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
     summary = summarize(result)
     notes = _changed_values(result, nodes)
+    if model is Model.DER and options.contact is None and summary.self_intersecting:
+        notes.append("the folded strip passes through itself (the model has no contact): a real strip cannot; "
+                     "fold again with --contact")
     if not as_json:  # with --json the notes are in the document
         for note in notes:
             click.echo(f"note: {note}", err=True)
     extra = {"notes": notes} if notes else {}
+    if model is Model.DER and options.contact is not None:
+        extra["contact"] = _contact_summary(result)
     files = write_fold_outputs(result, summary, out_dir, figures=not no_figures and len(result.path) > 0, **extra)
     if as_json:
         click.echo(summary_to_json(summary, **extra))
     else:
         click.echo(format_summary(summary, out_dir=out_dir, files=list(files)))
+        if "contact" in extra:
+            c = extra["contact"]
+            gap = "no strands ever in reach" if c["min_gap"] is None else \
+                f"smallest gap {c['min_gap']:+.3f} of the contact distance (0: touching)"
+            click.echo(f"  contact           {gap}; up to {c['max_pairs']} pairs, {c['touching_pairs_at_end']} "
+                       "touching at the end")
         if show_progress:
             click.echo(f"total time (with analysis and figures) {time.perf_counter() - t0:.2f} s", err=True)
     if not result.status.ok:
@@ -93,6 +118,21 @@ def _check_fold(ring, section, model, options) -> None:
         check_cost(ring, model, options)
     except (ProblemTooLarge, ValueError) as exc:
         raise usage_error(exc) from None
+
+
+def _contact_summary(result) -> dict:
+    """The contact quantities of a full-ring fold with contact, for the JSON summary."""
+    import numpy as np
+
+    d = result.model_data
+    gaps = np.asarray(d.get("contact_min_gap", []), dtype=float)
+    finite = gaps[np.isfinite(gaps)]
+    return {"min_gap": float(finite.min()) if finite.size else None,
+            "min_gap_meaning": "smallest (distance / contact distance) - 1 along the path: 0 touching, "
+                               "negative would be penetration; null: no strands ever in reach",
+            "max_pairs": int(np.max(d.get("contact_pairs", [0]))),
+            "touching_pairs_at_end": int(len(d.get("contact_end_pairs", []))),
+            "renumberings": int(d.get("contact_renumberings", 0))}
 
 
 def _changed_values(result, nodes) -> list[str]:
