@@ -59,7 +59,7 @@ class FoldState(enum.Enum):
     FOLDABLE = "foldable"      # second energy minimum in a compact multi-loop state
     INVERTS = "inverts"        # second minimum, but a single loop turned inside out
     UNFOLDABLE = "unfoldable"  # no second minimum: energy rises all the way
-    UNKNOWN = "unknown"        # the path did not reach theta_end
+    UNKNOWN = "unknown"        # the path did not reach theta_end, or its end is no folded state
 
 
 @dataclass(frozen=True)
@@ -383,6 +383,7 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
                     f"its best plane over its RMS radius, above {PLANAR_TOLERANCE:g}): it has no plane to count loops "
                     "and measure a packing ratio in")
     bistable = len(stable) >= 2 if reached_pi else unsupported(("bistable",), where)
+    state_reason = None
     if not reached_pi:
         state = FoldState.UNKNOWN
     elif not bistable:
@@ -391,6 +392,11 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
         state = FoldState.UNKNOWN
     elif shape_end.loops == 1:
         state = FoldState.INVERTS
+    elif shape_end.loops == 0 or shape_end.packing_ratio > 1.0:
+        # no loop to pack, or more area than the deployed ring: not a compact folded state
+        state = FoldState.UNKNOWN
+        state_reason = (f"the end state has {shape_end.loops} loops and a packing ratio of "
+                        f"{shape_end.packing_ratio:.3g}: no compact multi-loop state to call foldable")
     else:
         state = FoldState.FOLDABLE
     barrier = (max(e.energy_bar for e in unstable) if unstable
@@ -439,6 +445,7 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
             "side_curvature_ratio": shape_end.side_curvature_ratio if shape_end else None,
             "planarity": shape_end.planarity if shape_end else None,
             "turning_number": shape_end.turning_number if flat else None,
+            **({"state_reason": state_reason} if state_reason else {}),
         },
         null_reasons=nulls,
     )

@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures
 import ctypes
 import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import sys
@@ -70,6 +71,21 @@ def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
             process.terminate()
     deadline = time.monotonic() + 5.0
     for process in processes:
-        process.join(timeout=max(0.0, deadline - time.monotonic()))
-        if process.is_alive():  # pragma: no cover - a worker that ignores SIGTERM
-            process.kill()
+        if not _ended(process, max(0.0, deadline - time.monotonic())):  # pragma: no cover
+            process.kill()  # a worker that ignores SIGTERM
+            _ended(process, 5.0)
+
+
+def _ended(process: multiprocessing.process.BaseProcess, timeout: float) -> bool:
+    """Whether ``process`` has ended within ``timeout`` seconds.
+
+    Judged by its sentinel (readable once the process is gone), not by ``is_alive()``: the
+    executor's own thread may reap the worker first, and ``is_alive()`` then reports a
+    dead worker as alive until that thread has recorded the exit code.
+    """
+    if process.exitcode is not None:
+        return True
+    try:
+        return bool(multiprocessing.connection.wait([process.sentinel], timeout))
+    except (OSError, ValueError):  # pragma: no cover - the executor closed the process object
+        return True

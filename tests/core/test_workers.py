@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing.connection
 import time
 
 from ringfold.workers import process_pool, stop_pool
@@ -20,5 +21,6 @@ def test_stop_pool_terminates_a_running_worker_while_the_parent_lives_on():
     stop_pool(pool)
     elapsed = time.monotonic() - started
 
-    assert not workers[0].is_alive(), "the worker still runs its 60 s task after stop_pool"
+    ended = workers[0].exitcode is not None or multiprocessing.connection.wait([workers[0].sentinel], 0)
+    assert ended, "the worker still runs its 60 s task after stop_pool"
     assert elapsed < 10.0, f"stop_pool waited {elapsed:.1f} s instead of terminating the worker"

@@ -84,9 +84,6 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contac
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
     summary = summarize(result)
     notes = _changed_values(result, nodes)
-    if model is Model.DER and options.contact is None and summary.self_intersecting:
-        notes.append("the folded strip passes through itself (the model has no contact): a real strip cannot; "
-                     "fold again with --contact")
     if not as_json:  # with --json the notes are in the document
         for note in notes:
             click.echo(f"note: {note}", err=True)

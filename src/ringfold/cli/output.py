@@ -198,7 +198,8 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
         f"  stable states     {', '.join(f'{t:.4f}' for t in s.stable_states)} rad"
         f"{'  (bistable)' if s.bistable else ''}",
         f"  energy barrier    {_value(s, 'energy_barrier', '.4f')}",
-        f"  classification    {s.state.value}",
+        f"  classification    {s.state.value}" + (f" ({s.extra['state_reason']})" if s.extra.get("state_reason")
+                                                   else ""),
         f"  folded shape      {shape}",
         f"  packing ratio     {packing}",
     ]

@@ -35,7 +35,7 @@ STATE_COLOURS = {
     "foldable": "#4daf4a",
     "inverts": "#ff7f00",
     "unfoldable": "#999999",
-    "unknown": "#e41a1c",   # the path stopped before pi
+    "unknown": "#e41a1c",   # the path stopped before pi, or no compact folded state
     "invalid": "#ffffff",   # design rejected (outside the admissible range, wrong model)
 }
 
