@@ -15,7 +15,8 @@ from ringfold import analysis, plotting  # noqa: E402
 from ringfold.fold import fold  # noqa: E402
 from ringfold.geometry import PolygonRing  # noqa: E402
 from ringfold.plotting import find_artists  # noqa: E402
-from ringfold.plotting.style import CENTRELINE_SUBDIVISIONS  # noqa: E402
+from ringfold.plotting.style import (CENTRELINE_SUBDIVISIONS, PATH_SUBDIVISIONS, U_LABEL, V_LABEL,  # noqa: E402
+                                     outline_centroid, path_curve, plane_outline)
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +42,10 @@ def _legend_texts(ax):
 
 
 def _closed_centreline(result, index):
+    """The drawn 3-D centreline: resampled, closed, centred on its centroid."""
     pts = result.configuration(index).resampled(CENTRELINE_SUBDIVISIONS) / result.ring.R0
-    return np.vstack([pts, pts[:1]])
+    closed = np.vstack([pts, pts[:1]])
+    return closed - outline_centroid(closed)
 
 
 # --- moment ----------------------------------------------------------------------------
@@ -59,11 +62,13 @@ def test_moment_returns_figure_with_labelled_axes(concave):
     assert ax.get_xlim() == (0.0, pytest.approx(math.pi))
 
 
-def test_moment_line_data_are_the_stored_path(concave):
+def test_moment_line_passes_through_the_stored_path(concave):
     ax = plotting.plot_moment(concave).axes[0]
     line = _only(ax, "moment")
-    np.testing.assert_array_equal(line.get_xdata(), concave.path.theta)
-    np.testing.assert_array_equal(line.get_ydata(), concave.path.moment_bar)
+    x, y = line.get_xdata(), line.get_ydata()
+    # every PATH_SUBDIVISIONS-th drawn point is a path point, exactly (the Hermite basis is 1, 0 at u = 0)
+    np.testing.assert_array_equal(x[::PATH_SUBDIVISIONS], concave.path.theta)
+    np.testing.assert_array_equal(y[::PATH_SUBDIVISIONS], concave.path.moment_bar)
     zero = _only(ax, "zero-line")
     np.testing.assert_array_equal(zero.get_ydata(), [0.0, 0.0])
 
@@ -84,7 +89,7 @@ def test_moment_overlay_on_given_axes(concave, straight):
     assert plotting.plot_moment(straight, ax=ax, label="straight") is ax
     lines = find_artists(ax, "moment")
     assert [line.get_label() for line in lines] == ["concave", "straight"]
-    np.testing.assert_array_equal(lines[1].get_ydata(), straight.path.moment_bar)
+    np.testing.assert_array_equal(lines[1].get_ydata()[::PATH_SUBDIVISIONS], straight.path.moment_bar)
     assert lines[0].get_color() != lines[1].get_color()
     texts = _legend_texts(ax)
     assert "concave" in texts and "straight" in texts
@@ -100,8 +105,8 @@ def test_energy_curve_and_force_free_reference(concave):
     assert r"\bar U" in ax.get_ylabel() and "GJ" in ax.get_ylabel()
     assert r"\theta" in ax.get_xlabel()
     line = _only(ax, "energy")
-    np.testing.assert_array_equal(line.get_xdata(), concave.path.theta)
-    np.testing.assert_array_equal(line.get_ydata(), concave.path.energy_bar)
+    np.testing.assert_array_equal(line.get_xdata()[::PATH_SUBDIVISIONS], concave.path.theta)
+    np.testing.assert_array_equal(line.get_ydata()[::PATH_SUBDIVISIONS], concave.path.energy_bar)
     ref = _only(ax, "force-free-energy")
     expected = 8 * math.pi**2 * concave.stiffness.alpha * concave.ring.R0 / concave.ring.length
     assert ref.get_linestyle() == "--"
@@ -128,28 +133,28 @@ def test_energy_marks_unloaded_equilibria(concave):
 
 # --- shapes ----------------------------------------------------------------------------
 
-def test_shapes_centrelines_in_units_of_R0(concave):
+def test_shapes_centrelines_in_their_planes_in_units_of_R0(concave):
     fig = plotting.plot_shapes(concave)
     ax = fig.axes[0]
     deployed = _only(ax, "deployed")
     folded = _only(ax, "folded")
     for line, index in ((deployed, 0), (folded, len(concave.path) - 1)):
-        expected = _closed_centreline(concave, index)
-        np.testing.assert_array_equal(line.get_xdata(), expected[:, 1])
-        np.testing.assert_array_equal(line.get_ydata(), expected[:, 2])
-        # the drawn outline spans the node points of the configuration
-        nodes = concave.configuration(index).points / concave.ring.R0
-        for data, col in ((line.get_xdata(), 1), (line.get_ydata(), 2)):
-            assert np.min(data) == pytest.approx(nodes[:, col].min(), abs=1e-3)
-            assert np.max(data) == pytest.approx(nodes[:, col].max(), abs=1e-3)
-    # the deployed hexagon is about R0 in size; the folded ring packs inside it
-    assert np.ptp(deployed.get_ydata()) == pytest.approx(1.87, abs=0.02)
+        expected = plane_outline(concave, index)
+        np.testing.assert_array_equal(line.get_xdata(), expected[:, 0])
+        np.testing.assert_array_equal(line.get_ydata(), expected[:, 1])
+        # drawn in its own plane: the in-plane distances are those of the 3-D centreline
+        nodes3 = _closed_centreline(concave, index)
+        np.testing.assert_allclose(np.linalg.norm(np.diff(expected, axis=0), axis=1),
+                                   np.linalg.norm(np.diff(nodes3, axis=0), axis=1), atol=0.05)
+    # the deployed hexagon is about R0 in size (1.87 R0 corner to corner); the folded ring packs inside it
+    assert np.ptp(deployed.get_xdata()) == pytest.approx(1.87, abs=0.02)
     for get in ("get_xdata", "get_ydata"):
         d, f = getattr(deployed, get)(), getattr(folded, get)()
         assert d.min() < f.min() and f.max() < d.max()
+    # the folded straight-line loops lie along the horizontal axis
+    assert np.ptp(folded.get_xdata()) > 5 * np.ptp(folded.get_ydata())
     assert ax.get_aspect() == 1.0
-    assert "E_2" in ax.get_xlabel() and "R_0" in ax.get_xlabel()
-    assert "E_3" in ax.get_ylabel() and "R_0" in ax.get_ylabel()
+    assert ax.get_xlabel() == U_LABEL and ax.get_ylabel() == V_LABEL
 
 
 def test_shapes_title_gives_loops_and_packing(straight):
@@ -158,9 +163,11 @@ def test_shapes_title_gives_loops_and_packing(straight):
     title = ax.get_title()
     assert f"{shape.loops} loops" in title
     assert f"{shape.packing_ratio:.3f}" in title
-    pts = straight.configuration(len(straight.path) - 1).points / straight.ring.R0
+    folded = plane_outline(straight, -1)
+    n = len(straight.node_s)
     marks = _only(ax, "loading-points")
-    np.testing.assert_array_equal(marks.get_xdata(), pts[[0, len(pts) // 2], 1])
+    np.testing.assert_array_equal(marks.get_xdata(), folded[[0, CENTRELINE_SUBDIVISIONS * (n // 2)], 0])
+    assert marks.get_xdata()[0] > 0  # corner A on the positive side of u
 
 
 def test_shapes_on_given_axes_returns_axes(straight):
@@ -187,9 +194,12 @@ def test_snapshots_panels_and_titles(straight):
         x, y, z = line.get_data_3d()
         expected = _closed_centreline(straight, index)
         np.testing.assert_array_equal(np.column_stack([x, y, z]), expected)
-        pts = straight.configuration(index).points / straight.ring.R0
+        centre = outline_centroid(np.vstack([straight.configuration(index).resampled(CENTRELINE_SUBDIVISIONS),
+                                             straight.configuration(index).resampled(CENTRELINE_SUBDIVISIONS)[:1]])
+                                  / straight.ring.R0)
+        pts = straight.configuration(index).points / straight.ring.R0 - centre
         mx, my, mz = _only(ax, "loading-points").get_data_3d()
-        np.testing.assert_array_equal(np.column_stack([mx, my, mz]), pts[[0, len(pts) // 2]])
+        np.testing.assert_allclose(np.column_stack([mx, my, mz]), pts[[0, len(pts) // 2]], atol=1e-15)
     limits = {(ax.get_xlim(), ax.get_ylim(), ax.get_zlim()) for ax in axes}
     assert len(limits) == 1
     (xl, yl, zl), = limits

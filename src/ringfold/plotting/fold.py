@@ -10,14 +10,20 @@ display can pass an ``Axes`` of their own (from ``plt.subplots()``) instead.
 
 Conventions: ``theta`` in rad from the flat ring (0) to the fully folded one (``pi``);
 ``M_bar = M R0 / GJ`` is the twisting moment at a loading point, ``U_bar = U R0 / GJ``
-the strain energy of the whole ring; lengths are drawn in units of ``R0``. The deployed
-ring lies in the ``E2-E3`` plane (``x = 0``); ``E2`` is drawn horizontal and ``E3``
-vertical.
+the strain energy of the whole ring; lengths are drawn in units of ``R0``. Curves are
+drawn from the path's cubic Hermite interpolant (:func:`~ringfold.plotting.style.path_curve`:
+through every path point, no kinks between them). 2-D shapes are drawn the one way every
+figure of the package draws them (:func:`~ringfold.plotting.style.plane_outline`): each
+ring in its own best-fit plane, centred on its centroid, long axis horizontal, axes
+``u / R0`` and ``v / R0`` with equal aspect. 3-D views show the ring in the global basis
+``E1, E2, E3`` (the deployed ring in the ``E2-E3`` plane), each configuration centred on
+its centroid. A figure made here (no ``ax`` passed) is titled with the design that was
+run (:func:`~ringfold.plotting.style.design_title`).
 
 Every artist that carries data is tagged with a ``gid`` (``"moment"``,
 ``"snapping-point"``, ``"zero-line"``, ``"energy"``, ``"force-free-energy"``,
 ``"stable-equilibrium"``, ``"unstable-equilibrium"``, ``"deployed"``, ``"folded"``,
-``"centreline"``, ``"loading-points"``, ``"ribbon"``) so that callers and tests can find
+``"centreline"``, ``"loading-points"``, ``"loading-labels"``, ``"ribbon"``, ``"scale-bar"``) so that callers and tests can find
 it with :func:`find_artists` without depending on drawing order.
 
 What this module does not do: it does not compute folds, does not change global
@@ -39,9 +45,10 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from .. import analysis
 from ..results import FoldResult
-from .style import (DEPLOYED_COLOUR, E1_LABEL, E2_LABEL, E3_LABEL, ENERGY_LABEL, GUIDE_COLOUR, ISOMETRIC_AZIMUTH,
-                    ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, angle_axis, axes_or_new,
-                    closed_centreline, find_artists, new_figure, require_path, save_figure)
+from .style import (CENTRELINE_SUBDIVISIONS, DEPLOYED_COLOUR, E1_LABEL, E2_LABEL, E3_LABEL, ENERGY_LABEL,
+                    GUIDE_COLOUR, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, angle_axis,
+                    axes_or_new, closed_centreline, design_title, find_artists, format_value, frame_shapes,
+                    new_figure, outline_centroid, path_curve, plane_outline, require_path, save_figure)
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -90,13 +97,23 @@ def _closed(points: np.ndarray) -> np.ndarray:
 
 # --- curves ----------------------------------------------------------------------------
 
+def _title(fig, result: FoldResult) -> None:
+    """The design title of a figure this module made (small: the figures are one column wide)."""
+    wide = fig.get_figwidth() > 5.0
+    fig.suptitle(design_title(result, wrap=not wide), fontsize="small")
+
+
 def _curve(result: FoldResult, ax: Axes | None, quantity: str, label: str | None):
-    """``(figure, axes, owned, line)``: the path's ``<quantity>_bar`` against theta, tagged ``quantity``."""
+    """``(figure, axes, owned, line)``: the path's ``<quantity>_bar`` against theta, tagged ``quantity``.
+
+    Drawn from the path's Hermite interpolant (:func:`~ringfold.plotting.style.path_curve`).
+    """
     require_path(result)
     fig, ax, owned = axes_or_new(ax)
-    p = result.path
-    (line,) = ax.plot(p.theta, getattr(p, f"{quantity}_bar"), lw=1.4,
-                      label=label if label is not None else "_nolegend_", gid=quantity)
+    theta, y = path_curve(result, quantity)
+    (line,) = ax.plot(theta, y, lw=1.4, label=label if label is not None else "_nolegend_", gid=quantity)
+    if owned:
+        _title(fig, result)
     return fig, ax, owned, line
 
 
@@ -167,12 +184,14 @@ def plot_energy(result: FoldResult, ax: Axes | None = None, label: str | None = 
 # --- shapes ----------------------------------------------------------------------------
 
 def plot_shapes(result: FoldResult, ax: Axes | None = None):
-    """Deployed and folded centrelines projected on the deployed (``E2-E3``) plane.
+    """Deployed and folded centrelines, each in its own plane, centred and framed.
 
-    The deployed ring (first path point) is grey, the folded one (last path point) in
-    colour, both in units of ``R0`` with equal aspect; the loading corners ``A`` and
-    ``B`` of the folded ring are marked. The title gives the loop count and packing
-    ratio of the folded state (:func:`ringfold.analysis.folded_shape`).
+    Both rings are drawn by :func:`~ringfold.plotting.style.plane_outline` (best-fit
+    plane, centred on the centroid, long axis horizontal, loading corner ``A`` on the
+    positive ``u`` side), in units of ``R0`` with equal aspect: the deployed ring (first
+    path point) grey, the folded one (last path point) in colour; the loading corners
+    ``A`` and ``B`` of the folded ring are marked. The axes title gives the loop count
+    and packing ratio of the folded state (:func:`ringfold.analysis.folded_shape`).
 
     Parameters
     ----------
@@ -187,59 +206,114 @@ def plot_shapes(result: FoldResult, ax: Axes | None = None):
         The new figure, or ``ax`` when one was passed.
     """
     require_path(result)
-    fig, ax, owned = axes_or_new(ax, (3.5, 3.3))
-    deployed = closed_centreline(result, 0)
+    fig, ax, owned = axes_or_new(ax, (3.5, 3.6))
+    deployed = plane_outline(result, 0)
     last = len(result.path) - 1
-    folded = closed_centreline(result, last)
+    folded = plane_outline(result, last)
     theta_end = math.degrees(float(result.path.theta[last]))
-    ax.plot(deployed[:, 1], deployed[:, 2], color=DEPLOYED_COLOUR, lw=1.0, gid="deployed",
+    ax.plot(deployed[:, 0], deployed[:, 1], color=DEPLOYED_COLOUR, lw=1.0, gid="deployed",
             label=r"deployed, $\theta = 0^\circ$")
-    ax.plot(folded[:, 1], folded[:, 2], color="C0", lw=1.4, gid="folded",
+    ax.plot(folded[:, 0], folded[:, 1], color="C0", lw=1.4, gid="folded",
             label=rf"folded, $\theta = {theta_end:.0f}^\circ$")
-    pts = result.configuration(last).points / result.ring.R0
-    ab = pts[[0, len(pts) // 2]]
-    ax.plot(ab[:, 1], ab[:, 2], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR, zorder=3,
-            gid="loading-points", label="loading points")
+    # the outline starts at node 0 (corner A); node n // 2 (corner B) is CENTRELINE_SUBDIVISIONS per node on
+    n = len(result.node_s)
+    ab = folded[[0, CENTRELINE_SUBDIVISIONS * (n // 2)]]
+    ax.plot(ab[:, 0], ab[:, 1], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR, zorder=3,
+            gid="loading-points", label="loading points A, B")
     shape = analysis.folded_shape(result)
     loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
     ax.set_title(f"{loops}, packing ratio {shape.packing_ratio:.3f}", fontsize="medium")
-    ax.set_aspect("equal")
-    ax.set_xlabel(E2_LABEL)
-    ax.set_ylabel(E3_LABEL)
+    frame_shapes(ax, [deployed, folded])
     ax.legend(fontsize="small", frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncols=2)
+    if owned:
+        _title(fig, result)
     return fig if owned else ax
 
 
 # --- 3D views --------------------------------------------------------------------------
 
+def _centred_centreline(result: FoldResult, index: int) -> np.ndarray:
+    """:func:`~ringfold.plotting.style.closed_centreline` moved so that its centroid is the origin."""
+    line = closed_centreline(result, index)
+    return line - outline_centroid(line)
+
+
 def _half_width(result: FoldResult, indices: Sequence[int]) -> float:
-    """Half side of a cube about the origin holding all the centrelines (units of R0)."""
-    extent = max(float(np.max(np.abs(closed_centreline(result, i)))) for i in indices)
+    """Half side of a cube about the origin holding all the centred centrelines (units of R0)."""
+    extent = max(float(np.max(np.abs(_centred_centreline(result, i)))) for i in indices)
     return 1.05 * extent if extent > 0 else 1.0
 
 
-def _draw_3d(ax, result: FoldResult, index: int, half_width: float, ribbon: bool) -> None:
-    """Centreline (and optionally the strip) at path point ``index`` on a 3D axes."""
+def _nice_length(limit: float) -> float:
+    """The largest of 1, 0.5, 0.2, 0.1, ... times a power of ten not above ``limit``."""
+    exponent = math.floor(math.log10(limit))
+    for mantissa in (5.0, 2.0, 1.0):
+        if mantissa * 10.0**exponent <= limit:
+            return mantissa * 10.0**exponent
+    return 10.0**exponent
+
+
+def _scale_bar(ax, half_width: float, fontsize: str = "x-small") -> None:
+    """A bar along ``E2`` on the front bottom edge of the cube, labelled with its length in R0."""
+    length = _nice_length(0.9 * half_width)
+    x, z = half_width, -half_width
+    y0 = -half_width + 0.05 * half_width
+    ax.plot([x, x], [y0, y0 + length], [z, z], color="k", lw=2.0, solid_capstyle="butt", gid="scale-bar")
+    ax.text(x, y0 + 0.5 * length, z, rf"${format_value(length)}\,R_0$", fontsize=fontsize, ha="right", va="top",
+            gid="scale-bar")
+
+
+def _label_loading_points(ax, ab: np.ndarray) -> None:
+    """Names ``A`` and ``B`` next to the loading points, pushed apart on the screen.
+
+    Each label sits a few points away from its point, ``A`` on the side away from ``B``
+    and ``B`` away from ``A`` (along their projected separation, or up-left/down-right
+    when they project onto one another), aligned so that the text extends away from the
+    other point: the two labels never overlap.
+    """
+    from matplotlib.transforms import offset_copy
+    from mpl_toolkits.mplot3d import proj3d
+
+    M = ax.get_proj()
+    (xa, xb), (ya, yb), _ = proj3d.proj_transform(ab[:, 0], ab[:, 1], ab[:, 2], M)
+    d = np.array([xb - xa, yb - ya])
+    norm = float(np.hypot(*d))
+    xr = np.diff(proj3d.proj_transform(*np.array([[-1.0, 0, 0], [1.0, 0, 0]]).T, M)[0])[0]
+    if norm < 0.05 * abs(xr or 1.0):
+        d = np.array([1.0, -1.0]) / math.sqrt(2.0)
+    else:
+        d = d / norm
+    for name, point, sign in (("A", ab[0], -1.0), ("B", ab[1], 1.0)):
+        dx, dy = sign * d
+        ha = "left" if dx > 0.35 else "right" if dx < -0.35 else "center"
+        va = "bottom" if dy > 0.35 else "top" if dy < -0.35 else "center"
+        offset = offset_copy(ax.transData, fig=ax.figure, x=4.0 * dx, y=4.0 * dy, units="points")
+        ax.text(point[0], point[1], point[2], name, fontsize="small", color=LOADING_COLOUR, ha=ha, va=va,
+                transform=offset, gid="loading-labels")
+
+
+def _draw_3d(ax, result: FoldResult, index: int, half_width: float, ribbon: bool, *,
+             scale_bar: bool = False) -> None:
+    """Centreline (and optionally the strip) at path point ``index`` on a 3D axes, centred on its centroid."""
     R0 = result.ring.R0
     line = closed_centreline(result, index)
+    centre = outline_centroid(line)
+    line = line - centre
     ax.plot(line[:, 0], line[:, 1], line[:, 2], color="C0", lw=1.2, gid="centreline")
     conf = result.configuration(index)
     if ribbon:
         half = 0.5 * result.section.height / R0
-        p = _closed(conf.points / R0)
+        p = _closed(conf.points / R0) - centre
         e1 = _closed(conf.frames[:, 0])
         lo, hi = p - half * e1, p + half * e1
         quads = np.stack([lo[:-1], lo[1:], hi[1:], hi[:-1]], axis=1)
         strip = Poly3DCollection(quads, facecolor="C0", edgecolor="none", alpha=0.35)
         strip.set_gid("ribbon")
         ax.add_collection3d(strip)
-    pts = conf.points / R0
+    pts = conf.points / R0 - centre
     ab = pts[[0, len(pts) // 2]]
     ax.plot(ab[:, 0], ab[:, 1], ab[:, 2], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR,
             gid="loading-points")
-    for name, q in zip("AB", ab):
-        ax.text(q[0], q[1], q[2] + 0.06 * half_width, name, fontsize="small", color=LOADING_COLOUR,
-                ha="center", va="bottom")
     lim = (-half_width, half_width)
     ax.set_xlim(lim)
     ax.set_ylim(lim)
@@ -247,6 +321,9 @@ def _draw_3d(ax, result: FoldResult, index: int, half_width: float, ribbon: bool
     ax.set_box_aspect((1.0, 1.0, 1.0))
     ax.set_proj_type("ortho")
     ax.view_init(elev=ISOMETRIC_ELEVATION, azim=ISOMETRIC_AZIMUTH)
+    _label_loading_points(ax, ab)
+    if scale_bar:
+        _scale_bar(ax, half_width)
     ticks = [-1.0, 0.0, 1.0] if half_width >= 1.0 else [-0.5, 0.0, 0.5]
     ax.set_xticks(ticks)
     ax.set_yticks(ticks)
@@ -262,14 +339,15 @@ def _theta_title(result: FoldResult, index: int) -> str:
 
 
 def plot_snapshots(result: FoldResult, thetas: Sequence[float] | None = None, fig: Figure | None = None, *,
-                   ribbon: bool = False) -> Figure:
+                   ribbon: bool = False, scale_bar: bool = False) -> Figure:
     """A row of isometric 3D views of the whole ring at several bending angles.
 
     Each panel shows the centreline at the stored path point nearest to the requested
-    angle (:meth:`FoldResult.index_at`), with the loading corners ``A`` (first point of
-    the configuration) and ``B`` (middle point) marked; all panels share the same cube
-    of limits (units of ``R0``) and are titled with the angle of the point drawn, in
-    degrees.
+    angle (:meth:`FoldResult.index_at`), centred on its centroid, with the loading
+    corners ``A`` (first point of the configuration) and ``B`` (middle point) marked and
+    named (the names pushed apart so that they never overlap); all panels share the same
+    cube of limits (units of ``R0``) and are titled with the angle of the point drawn, in
+    degrees. A new figure is titled with the design (:func:`~ringfold.plotting.style.design_title`).
 
     Parameters
     ----------
@@ -282,6 +360,9 @@ def plot_snapshots(result: FoldResult, thetas: Sequence[float] | None = None, fi
         Figure to draw into (panels are added to it); a new one when omitted.
     ribbon
         Also draw the strip as a ribbon, centreline ``+- h/2 e1`` at true scale.
+    scale_bar
+        Also draw a scale bar along ``E2`` in each panel (gid ``"scale-bar"``), labelled
+        with its length in ``R0`` (for panels drawn without tick labels).
 
     Returns
     -------
@@ -295,13 +376,14 @@ def plot_snapshots(result: FoldResult, thetas: Sequence[float] | None = None, fi
         raise ValueError("thetas is empty: give at least one bending angle")
     indices = [result.index_at(float(t)) for t in thetas]
     if fig is None:
-        fig = new_figure((2.3 * len(indices), 2.6))
+        fig = new_figure((2.3 * len(indices), 2.85))
         # constrained layout under-estimates the extent of 3D axis labels: pad the sides
         fig.get_layout_engine().set(w_pad=0.12, h_pad=0.06)
+        _title(fig, result)
     half_width = _half_width(result, indices)
     for k, index in enumerate(indices):
         ax = fig.add_subplot(1, len(indices), k + 1, projection="3d")
-        _draw_3d(ax, result, index, half_width, ribbon)
+        _draw_3d(ax, result, index, half_width, ribbon, scale_bar=scale_bar)
         ax.set_title(_theta_title(result, index), fontsize="medium")
     return fig
 
@@ -331,7 +413,7 @@ def plot_fold_report(result: FoldResult) -> Figure:
     _draw_3d(ax_3, result, last, _half_width(result, [0, last]), ribbon=False)
     ax_3.set_title("folded, " + _theta_title(result, last), fontsize="medium")
     status = "" if result.status.ok else f" ({result.status.value})"
-    fig.suptitle(result.ring.description + status, fontsize="medium")
+    fig.suptitle(design_title(result) + status, fontsize="medium")
     return fig
 
 
