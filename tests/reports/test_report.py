@@ -18,10 +18,13 @@ from tests.support import LABELS, reduced_run
 from ringfold import analysis, report
 from ringfold.plotting import study as study_plots
 from ringfold.plotting import find_artists
-from ringfold.plotting.style import CENTRELINE_SUBDIVISIONS
+from ringfold.plotting.style import PATH_SUBDIVISIONS, plane_outline
 from ringfold.results import Model
 
 CHROMIUM = Path("/usr/bin/chromium")
+
+#: Panel and legend names of the reduced study's cases: the curvatures run, in mathtext.
+TITLES = [f"${label}$" for label in LABELS]
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +59,9 @@ def test_curves_overlay_both_models_with_one_colour_per_ring(run):
         for label, r_line, d_line in zip(LABELS, rod, der):
             for line, model in ((r_line, Model.ROD), (d_line, Model.DER)):
                 result = run.result(label, model)
-                np.testing.assert_array_equal(line.get_xdata(), result.path.theta)
-                np.testing.assert_array_equal(line.get_ydata(), getattr(result.path, column))
+                # the Hermite-densified curve passes through every path point
+                np.testing.assert_array_equal(line.get_xdata()[::PATH_SUBDIVISIONS], result.path.theta)
+                np.testing.assert_array_equal(line.get_ydata()[::PATH_SUBDIVISIONS], getattr(result.path, column))
             assert r_line.get_color() == d_line.get_color()
             assert r_line.get_linestyle() == "-" and d_line.get_linestyle() == "--"
         assert rod[0].get_color() != rod[1].get_color()
@@ -65,7 +69,7 @@ def test_curves_overlay_both_models_with_one_colour_per_ring(run):
         assert (r"\bar M" if quantity == "moment" else r"\bar U") in ax.get_ylabel()
         assert ax.get_xlim() == pytest.approx((0.0, math.pi))
         legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert legend == [*LABELS, "rod model", "full ring model"]
+        assert legend == [*TITLES, "Kirchhoff rod", "full-ring rod"]
     # data ranges: the moment peaks between 1 and 2 and the energy ends near U(pi) = 8 pi^2 alpha R0/L
     ax = study_plots.plot_curves(run, "energy").axes[0]
     for line, label in zip(find_artists(ax, "energy-rod"), LABELS):
@@ -80,7 +84,7 @@ def test_moment_energy_figure_has_two_labelled_panels_and_one_legend(run):
     assert len(find_artists(ax_m, "moment-rod")) == 2 and len(find_artists(ax_u, "energy-der")) == 2
     assert ax_m.get_legend() is None and ax_u.get_legend() is None
     (legend,) = fig.legends
-    assert [t.get_text() for t in legend.get_texts()] == [*LABELS, "rod model", "full ring model"]
+    assert [t.get_text() for t in legend.get_texts()] == [*TITLES, "Kirchhoff rod", "full-ring rod"]
 
 
 def test_shape_grid_shows_deployed_and_folded_rings_of_every_case(run):
@@ -88,11 +92,11 @@ def test_shape_grid_shows_deployed_and_folded_rings_of_every_case(run):
     axes = np.array(fig.axes).reshape(2, len(LABELS))
     for col, label in enumerate(LABELS):
         top, bottom = axes[:, col]
-        assert top.get_title() == label
+        assert top.get_title() == TITLES[col]
         (deployed,) = find_artists(top, "deployed")
         rod, der = run.result(label, Model.ROD), run.result(label, Model.DER)
-        expected = rod.configuration(0).resampled(CENTRELINE_SUBDIVISIONS) / rod.ring.R0
-        np.testing.assert_array_equal(deployed.get_xdata()[:-1], expected[:, 1])
+        expected = plane_outline(rod, 0)
+        np.testing.assert_array_equal(deployed.get_xdata(), expected[:, 0])
         (f_rod,) = find_artists(bottom, "folded-rod")
         (f_der,) = find_artists(bottom, "folded-der")
         shape = analysis.folded_shape(rod)
@@ -126,9 +130,11 @@ def test_packing_against_curvature_with_source_study_values(run):
 
 def test_snapshot_grid_rows_per_ring_and_columns_per_angle(run):
     fig = study_plots.plot_snapshot_grid(run)
-    assert len(fig.subfigs) == len(LABELS)
-    for sub, label in zip(fig.subfigs, LABELS):
-        assert sub.get_suptitle() == f"{label} (rod model)"
+    head, *rows = fig.subfigs  # the first sub-figure holds the figure's title
+    assert head.get_suptitle().startswith(run.study.title) and not head.axes
+    assert len(rows) == len(LABELS)
+    for sub, title in zip(rows, TITLES):
+        assert sub.get_suptitle() == f"{title} (Kirchhoff rod)"
         assert len(sub.axes) == 5 and all(ax.name == "3d" for ax in sub.axes)
         titles = [ax.get_title() for ax in sub.axes]
         assert titles[0] == r"$\theta = 0^\circ$" and titles[-1] == r"$\theta = 180^\circ$"
@@ -210,7 +216,7 @@ def test_report_files_are_self_contained(written, run):
     views = json.loads(re.search(r'<script type="application/json" id="ringfold-views">(.*?)</script>', page,
                                  re.S).group(1))
     assert [v["label"] for v in views] == list(LABELS)
-    assert views[0]["models"] == ["rod", "full ring"] and len(views[0]["frames"]) == report.VIEW_FRAMES
+    assert views[0]["models"] == ["Kirchhoff rod", "full-ring rod"] and len(views[0]["frames"]) == report.VIEW_FRAMES
     summaries = json.loads(written.summaries.read_text())
     assert {(s["case"], s["model_used"]) for s in summaries} == {(lb, m) for lb in LABELS for m in ("rod", "der")}
     assert "120 nodes per layer" in page
@@ -265,7 +271,7 @@ def test_report_states_the_options_and_version_stored_in_the_results(run):
 
     from ringfold import RodOptions, __version__
 
-    rod_line = next(line for line in report.provenance_lines(run) if line.startswith("rod model"))
+    rod_line = next(line for line in report.provenance_lines(run) if line.startswith("Kirchhoff rod model"))
     assert f"RodOptions(max_step_length={RodOptions().max_step_length:g}" in rod_line
     assert f"computed by ringfold {__version__}" in rod_line
     # a result computed with other options, by another version, is reported as it was made,
@@ -274,6 +280,6 @@ def test_report_states_the_options_and_version_stored_in_the_results(run):
     other = dataclasses.replace(old.result, options=RodOptions(max_step_length=0.025), version="0.0.1")
     changed = dataclasses.replace(run, outcomes=tuple(dataclasses.replace(o, result=other) if o is old else o
                                                       for o in run.outcomes))
-    line = next(line for line in report.provenance_lines(changed) if line.startswith("rod model"))
+    line = next(line for line in report.provenance_lines(changed) if line.startswith("Kirchhoff rod model"))
     assert "max_step_length=0.025" in line and "max_step_length=0.05," in line
     assert "ringfold 0.0.1" in line

@@ -6,8 +6,12 @@ of :mod:`ringfold.analysis`; nothing here folds a ring. Figures are bare
 :class:`matplotlib.figure.Figure` objects (no pyplot state, no backend switch), sized
 for a journal page (7.2 in wide, two columns), in the conventions of
 :mod:`ringfold.plotting`: ``theta`` in rad, ``M_bar = M R0 / GJ`` at a loading point,
-``U_bar = U R0 / GJ`` for the whole ring, lengths in units of ``R0``, the deployed ring
-in the ``E2-E3`` plane.
+``U_bar = U R0 / GJ`` for the whole ring, lengths in units of ``R0``, curves from the
+path's Hermite interpolant, 2-D shapes each in its own plane, centred, long axis
+horizontal (:func:`~ringfold.plotting.style.plane_outline`). Panels are named by the
+values actually run (``c = -2.0944`` where the study lists ``-2.1`` and the package
+clamps it), figures titled with the study and what its designs share
+(:func:`~ringfold.plotting.style.design_title`).
 
 Styling that carries meaning: each case (ring) has one colour throughout a study's
 figures; the model is the line style (rod solid, full-ring dashed), so where both
@@ -34,12 +38,13 @@ import numpy as np
 from matplotlib import animation
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
-from .. import analysis, shape
+from .. import analysis
 from ..files import atomic_path
 from ..results import FoldResult, Model
-from .fold import plot_snapshots
-from .style import (DEPLOYED_COLOUR, E3_LABEL, ENERGY_LABEL, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, MODEL_LABELS,
-                    MOMENT_LABEL, PAGE_WIDTH, angle_axis, closed_centreline, new_figure)
+from .fold import _scale_bar, plot_snapshots
+from .style import (DEPLOYED_COLOUR, ENERGY_LABEL, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, ISOTROPIC_SPREAD,
+                    LABELS, MODEL_LABELS, MOMENT_LABEL, PAGE_WIDTH, U_LABEL, V_LABEL, angle_axis, design_title,
+                    format_values, frame_shapes, new_figure, path_curve, plane_outline)
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -52,6 +57,7 @@ __all__ = [
     "PACKING_LABEL",
     "animate_fold",
     "case_colours",
+    "case_titles",
     "centred_points",
     "folded_outline",
     "plot_curves",
@@ -65,15 +71,14 @@ __all__ = [
 #: Line style of each model (rod solid, full-ring dashed).
 MODEL_LINESTYLES = {Model.ROD: "-", Model.DER: "--", Model.FE: ":"}
 
-PACKING_LABEL = "packing ratio (%)"
-CURVATURE_LABEL = r"side curvature $c = R_0 / R_n$"
+PACKING_LABEL = LABELS["packing_percent"]
+CURVATURE_LABEL = LABELS["curvature"]
 
-#: Ratio of the in-plane RMS spreads above which a folded outline has no clear long axis.
-ISOTROPIC_SPREAD = 0.9
-
+__all__ += ["ISOTROPIC_SPREAD"]  # re-exported from the style (it was defined here)
 
 
 _SHAPES: dict[int, analysis.FoldedShape] = {}
+_SUMMARIES: dict[int, analysis.FoldSummary] = {}
 
 
 def _folded_shape(result: FoldResult) -> analysis.FoldedShape:
@@ -88,6 +93,35 @@ def _folded_shape(result: FoldResult) -> analysis.FoldedShape:
         _SHAPES[key] = analysis.folded_shape(result)
         weakref.finalize(result, _SHAPES.pop, key, None)
     return _SHAPES[key]
+
+
+def _summary(result: FoldResult) -> analysis.FoldSummary:
+    """:func:`ringfold.analysis.summarize`, computed once per result (for the classification)."""
+    key = id(result)
+    if key not in _SUMMARIES:
+        _SUMMARIES[key] = analysis.summarize(result)
+        weakref.finalize(result, _SUMMARIES.pop, key, None)
+    return _SUMMARIES[key]
+
+
+def case_titles(run: StudyRun) -> dict[str, str]:
+    """Panel and legend name of every case, from the values actually run.
+
+    Cases with a side curvature read ``$c = -2.0944$`` (the curvature run, with enough
+    digits to tell the cases apart: :func:`~ringfold.plotting.style.format_values`), not
+    the listed ``c = -2.1`` a clamped case is labelled with; other cases keep their label.
+    """
+    cases = list(run.study.cases)
+    with_c = [c for c in cases if c.curvature is not None]
+    texts = dict(zip([c.label for c in with_c], format_values([c.curvature for c in with_c])))
+    return {c.label: (rf"$c = {texts[c.label]}$" if c.label in texts else c.label) for c in cases}
+
+
+def _study_title(run: StudyRun, what: str = "", *, wrap: bool = False) -> str:
+    """The study's title (and ``what`` the figure shows) over what its designs share."""
+    study = run.study
+    return design_title(ring=[c.ring for c in study.cases], section=study.section, model=study.models,
+                        heading=study.title + (f": {what}" if what else ""), wrap=wrap)
 
 
 def case_colours(n: int) -> list:
@@ -120,40 +154,14 @@ def centred_points(result: FoldResult, index: int) -> np.ndarray:
     return pts - centre
 
 
-def _centred_result(result: FoldResult) -> FoldResult:
-    """A copy of ``result`` whose configurations are centred (:func:`centred_points`), for display."""
-    from dataclasses import replace
-
-    shifted = np.stack([centred_points(result, i) for i in range(len(result.path))]) * result.ring.R0
-    return replace(result, points=shifted)
-
-
 def folded_outline(result: FoldResult, index: int = -1) -> np.ndarray:
     """Closed centreline at path point ``index`` in its own best-fit plane, units of ``R0``.
 
-    Shape (m+1, 2). The folded ring does not lie in the deployed plane, so it is drawn in
-    the plane its packing ratio is measured in (:func:`ringfold.shape.best_fit_plane`):
-    origin at the centroid, first axis along the largest spread, circulating
-    counterclockwise, and turned so that loading point ``A`` is on the positive side of
-    the first axis (or of the second, when ``A`` lies on the first's zero line); shapes
-    without a clear long axis (RMS spreads within :data:`ISOTROPIC_SPREAD`) are turned so
-    that ``A`` lies on the positive first axis. Two models
-    that reach the same shape in different places of space then draw on top of each other.
+    Shape (m+1, 2): :func:`ringfold.plotting.style.plane_outline` (centred on its
+    centroid, long axis along ``u``, loading point ``A`` on the positive side), the one
+    way every figure of the package draws a ring in 2-D; kept here under its old name.
     """
-    index = index % len(result.path)
-    pts = closed_centreline(result, index)[:-1]
-    origin, _, basis = shape.best_fit_plane(pts)
-    uv = (pts - origin) @ basis.T
-    a = uv[0]
-    scale = float(np.max(np.abs(uv))) or 1.0
-    spread = np.sqrt(np.mean(uv**2, axis=0))
-    if spread[1] > ISOTROPIC_SPREAD * spread[0] and np.hypot(*a) > 1e-3 * scale:
-        # no clear long axis (e.g. a star with 6-fold symmetry): put A on the +u axis
-        c, s_ = a / np.hypot(*a)
-        uv = uv @ np.array([[c, -s_], [s_, c]])
-    elif (a[0] < 0) if abs(a[0]) > 1e-6 * scale else (a[1] < 0):
-        uv = -uv  # a half-turn in the plane keeps the sense of circulation
-    return np.vstack([uv, uv[:1]])
+    return plane_outline(result, index)
 
 
 def _linestyles(run: StudyRun) -> dict[Model, str]:
@@ -204,13 +212,13 @@ def plot_curves(run: StudyRun, quantity: str = "moment", ax: Axes | None = None)
     right = 0.0
     models_drawn: list[Model] = []
     styles = _linestyles(run)
+    titles = case_titles(run)
     for case, colour, results in _available(run):
         for k, (model, result) in enumerate(results.items()):
-            p = result.path
-            y = p.moment_bar if quantity == "moment" else p.energy_bar
-            ax.plot(p.theta, y, color=colour, ls=styles[model], lw=1.3 if model is Model.ROD else 1.1,
-                    gid=f"{quantity}-{model.value}", label=case.label if k == 0 else "_nolegend_")
-            right = max(right, float(np.max(p.theta)))
+            theta, y = path_curve(result, quantity)
+            ax.plot(theta, y, color=colour, ls=styles[model], lw=1.3 if model is Model.ROD else 1.1,
+                    gid=f"{quantity}-{model.value}", label=titles[case.label] if k == 0 else "_nolegend_")
+            right = max(right, float(np.nanmax(theta)))
             if model not in models_drawn:
                 models_drawn.append(model)
     if quantity == "moment":
@@ -223,10 +231,12 @@ def plot_curves(run: StudyRun, quantity: str = "moment", ax: Axes | None = None)
 
         for model in models_drawn:
             handles.append(Line2D([], [], color="0.2", ls=MODEL_LINESTYLES[model]))
-            labels.append(MODEL_LABELS[model] + " model")
+            labels.append(MODEL_LABELS[model])
     if handles:
         ax.legend(handles, labels, fontsize="x-small", frameon=False,
                   loc="upper right" if quantity == "moment" else "upper left", ncols=1 if len(handles) < 7 else 2)
+    if owned:
+        ax.figure.suptitle(_study_title(run, wrap=True), fontsize="small")
     return ax.figure if owned else ax
 
 
@@ -246,7 +256,7 @@ def plot_moment_energy(run: StudyRun) -> Figure:
             ax.get_legend().remove()
         fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5), fontsize="x-small",
                    frameon=False)
-    fig.suptitle(run.study.title, fontsize="medium")
+    fig.suptitle(_study_title(run, "moment and energy"), fontsize="medium")
     return fig
 
 
@@ -255,9 +265,10 @@ def plot_moment_energy(run: StudyRun) -> Figure:
 def plot_shape_grid(run: StudyRun, *, columns: int | None = None) -> Figure:
     """Deployed (top row) and folded (bottom row) shapes of every ring, per curvature.
 
-    Deployed centrelines in their (``E2-E3``) plane, folded ones in their own plane
-    (:func:`folded_outline`: the plane the packing ratio is measured in), in units of
-    ``R0``, equal aspect, the same limits in every panel. Folded shapes of every model
+    Every ring in its own plane (:func:`~ringfold.plotting.style.plane_outline`: the
+    plane the packing ratio is measured in, centred on its centroid, long axis
+    horizontal), in units of ``R0``, equal aspect, the same limits in every panel; each
+    column is named by the curvature actually run (:func:`case_titles`). Folded shapes of every model
     overlay (rod solid, full ring dashed); each folded panel is titled with the loop
     count and the packing ratio of the first model
     (:func:`ringfold.analysis.folded_shape`).
@@ -284,13 +295,14 @@ def plot_shape_grid(run: StudyRun, *, columns: int | None = None) -> Figure:
     axes = fig.subplots(2 * blocks, columns, squeeze=False, sharex=True, sharey=True)
     extent = 0.0
     styles = _linestyles(run)
+    titles = case_titles(run)
     for k, (case, colour, results) in enumerate(items):
         row, col = 2 * (k // columns), k % columns
         top, bottom = axes[row, col], axes[row + 1, col]
         first = next(iter(results.values()))
-        deployed = closed_centreline(first, 0)
-        top.plot(deployed[:, 1], deployed[:, 2], color=DEPLOYED_COLOUR, lw=1.0, gid="deployed")
-        extent = max(extent, float(np.max(np.abs(deployed[:, 1:]))))
+        deployed = plane_outline(first, 0)
+        top.plot(deployed[:, 0], deployed[:, 1], color=DEPLOYED_COLOUR, lw=1.0, gid="deployed")
+        extent = max(extent, float(np.max(np.abs(deployed))))
         for model, result in results.items():
             folded = folded_outline(result)
             bottom.plot(folded[:, 0], folded[:, 1], color=colour, ls=styles[model],
@@ -298,34 +310,31 @@ def plot_shape_grid(run: StudyRun, *, columns: int | None = None) -> Figure:
                         label=MODEL_LABELS[model])
             extent = max(extent, float(np.max(np.abs(folded))))
         shape = _folded_shape(first)
-        top.set_title(case.label, fontsize="small")
+        top.set_title(titles[case.label], fontsize="small")
         loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
         bottom.set_title(f"{loops}, {100 * shape.packing_ratio:.1f} %", fontsize="x-small")
         if not first.status.ok:
             bottom.text(0.5, 0.02, f"stopped at {math.degrees(first.path.theta[-1]):.0f}°", transform=bottom.transAxes,
                         ha="center", fontsize="xx-small", color="C3")
-    lim = 1.05 * extent
     for ax in axes.flat:
-        ax.set_aspect("equal")
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
+        frame_shapes(ax, [], half=1.05 * extent, labels=False)
         ax.tick_params(labelsize="x-small")
     for k in range(n, blocks * columns):
         for r in (0, 1):
             axes[2 * (k // columns) + r, k % columns].set_axis_off()
     for b in range(blocks):
-        axes[2 * b, 0].set_ylabel("deployed\n" + E3_LABEL, fontsize="small")
-        axes[2 * b + 1, 0].set_ylabel("folded\n" + r"$v / R_0$", fontsize="small")
+        axes[2 * b, 0].set_ylabel("deployed\n" + V_LABEL, fontsize="small")
+        axes[2 * b + 1, 0].set_ylabel("folded\n" + V_LABEL, fontsize="small")
     for ax in axes[-1]:
-        ax.set_xlabel(r"$u / R_0$ (folded plane)", fontsize="x-small")
+        ax.set_xlabel(U_LABEL, fontsize="x-small")
     models = run.study.models
     if len(models) > 1:
         from matplotlib.lines import Line2D
 
         fig.legend([Line2D([], [], color="0.2", ls=MODEL_LINESTYLES[m]) for m in models],
-                   [MODEL_LABELS[m] + " model" for m in models], loc="outside lower center", ncols=len(models),
+                   [MODEL_LABELS[m] for m in models], loc="outside lower center", ncols=len(models),
                    fontsize="x-small", frameon=False)
-    fig.suptitle(run.study.title + ": deployed and folded shapes", fontsize="medium")
+    fig.suptitle(_study_title(run, "deployed and folded shapes", wrap=width < 6.5), fontsize="medium")
     return fig
 
 
@@ -335,9 +344,10 @@ def plot_packing(run: StudyRun, ax: Axes | None = None):
     """Packing ratio (percent of the deployed area) of every ring against its curvature.
 
     One marker series per model (rod: filled circles joined by a solid line, full ring:
-    hollow squares, dashed), the loop count written next to each rod (or first-model)
-    point, and the source study's reported 3D finite-element values (SPEC 6) as black
-    stars. Rings without a side curvature are placed by case order instead (the x axis
+    hollow squares, dashed), the line broken where the classification of the fold
+    changes (a foldable ring next to one that inverts is a jump, not a trend), the loop
+    count written next to each rod (or first-model) point, and the source study's
+    reported 3D finite-element values (SPEC 6) as black stars. Rings without a side curvature are placed by case order instead (the x axis
     then names the cases).
 
     Parameters
@@ -365,12 +375,17 @@ def plot_packing(run: StudyRun, ax: Axes | None = None):
             r = run.result(c.label, model)
             if r is not None and model in c.models:
                 shape = _folded_shape(r)
-                pts.append((xs[c.label], 100.0 * shape.packing_ratio, shape.loops))
+                pts.append((xs[c.label], 100.0 * shape.packing_ratio, shape.loops, _summary(r).state.value))
         if not pts:
             continue
-        x, y, loops = (np.array(v) for v in zip(*sorted(pts)))
-        ax.plot(x, y, ls=MODEL_LINESTYLES[model], lw=0.9, color="C0" if model is Model.ROD else "C1",
-                gid=f"packing-{model.value}", label=MODEL_LABELS[model] + " model", **markers.get(model, {}))
+        pts.sort(key=lambda t: t[0])
+        x, y, loops = (np.array([t[i] for t in pts], dtype=float) for i in range(3))
+        states = [t[3] for t in pts]
+        colour = "C0" if model is Model.ROD else "C1"
+        # a NaN between neighbours of different classification breaks the line there
+        xb, yb = _broken(x, y, states)
+        ax.plot(xb, yb, ls=MODEL_LINESTYLES[model], lw=0.9, color=colour, gid=f"packing-{model.value}",
+                label=MODEL_LABELS[model], **markers.get(model, {}))
         if model is run.study.models[0]:
             for xi, yi, li in zip(x, y, loops):
                 ax.annotate(f"{int(li)}", (xi, yi), xytext=(3, 4), textcoords="offset points", fontsize="xx-small",
@@ -387,8 +402,23 @@ def plot_packing(run: StudyRun, ax: Axes | None = None):
     ax.set_ylabel(PACKING_LABEL)
     ax.set_ylim(bottom=0.0)
     ax.legend(fontsize="x-small", frameon=False)
-    ax.set_title("numbers: loops of the folded ring", fontsize="x-small", loc="right", color="0.3")
+    ax.set_title("numbers: loops of the folded ring; line broken where the classification changes",
+                 fontsize="xx-small", loc="right", color="0.3")
+    if owned:
+        ax.figure.suptitle(_study_title(run, "packing ratio", wrap=True), fontsize="small")
     return ax.figure if owned else ax
+
+
+def _broken(x: np.ndarray, y: np.ndarray, states) -> tuple[np.ndarray, np.ndarray]:
+    """``x, y`` with a NaN point inserted between neighbours whose ``states`` differ."""
+    xs, ys = [], []
+    for k in range(len(x)):
+        if k and states[k] != states[k - 1]:
+            xs.append(np.nan)
+            ys.append(np.nan)
+        xs.append(x[k])
+        ys.append(y[k])
+    return np.array(xs, dtype=float), np.array(ys, dtype=float)
 
 
 # --- 3D snapshots ------------------------------------------------------------------------
@@ -400,24 +430,31 @@ def plot_snapshot_grid(run: StudyRun, thetas: Sequence[float] = DEFAULT_SNAPSHOT
     """Folding-path snapshots in isometric 3D: one row per ring, one column per angle.
 
     Each row is :func:`ringfold.plotting.plot_snapshots` of the case's primary model
-    (:func:`primary_model`), its configurations centred (:func:`centred_points`), drawn
-    into a sub-figure titled with the case label.
+    (:func:`primary_model`), its configurations centred on their centroids, drawn into a
+    sub-figure titled with the case (:func:`case_titles`) and the model; the panels share
+    one cube and carry a scale bar in ``R0`` instead of tick labels.
     """
     items = [(case, results[primary_model(case)] if primary_model(case) in results else next(iter(results.values())))
              for case, _, results in _available(run)]
     if not items:
         raise ValueError(f"study {run.study.name!r} has no completed fold to draw")
     # a fixed layout: constrained layout of many 3D axes costs more than drawing them
-    fig = matplotlib.figure.Figure(figsize=(min(PAGE_WIDTH, 1.45 * len(thetas) + 0.3), 1.75 * len(items) + 0.3))
-    subfigs = np.atleast_1d(fig.subfigures(len(items), 1))
+    width = min(PAGE_WIDTH, 1.45 * len(thetas) + 0.3)
+    wrap = width < 6.5
+    heading = 0.5 if wrap else 0.35  # inches for the figure's title, a row of its own
+    fig = matplotlib.figure.Figure(figsize=(width, 1.75 * len(items) + 0.3 + heading))
+    head, *subfigs = np.atleast_1d(fig.subfigures(len(items) + 1, 1,
+                                                  height_ratios=[heading] + [1.75 + 0.3 / len(items)] * len(items)))
+    head.suptitle(_study_title(run, "folding snapshots", wrap=wrap), fontsize="small", y=0.95, va="top")
+    titles = case_titles(run)
     for sub, (case, result) in zip(subfigs, items):
-        result = _centred_result(result)
-        plot_snapshots(result, thetas=[t for t in thetas if t <= result.path.theta.max() + 1e-9] or [0.0], fig=sub)
+        plot_snapshots(result, thetas=[t for t in thetas if t <= result.path.theta.max() + 1e-9] or [0.0], fig=sub,
+                       scale_bar=True)
         sub.subplots_adjust(left=0.01, right=0.99, bottom=0.02, top=0.8, wspace=0.05)
-        sub.suptitle(f"{case.label} ({MODEL_LABELS[result.model]} model)", fontsize="small")
+        sub.suptitle(f"{titles[case.label]} ({MODEL_LABELS[result.model]})", fontsize="small")
         for ax in sub.axes:
             ax.title.set_fontsize("x-small")
-            # a grid of small panels: the shared cube and the panes carry the scale
+            # a grid of small panels: the scale bar carries the scale
             ax.set_xticklabels([])
             ax.set_yticklabels([])
             ax.set_zticklabels([])
@@ -476,13 +513,21 @@ class _BlittingGifWriter(animation.AbstractMovieWriter):
                    loop=0)
 
 
-def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps: int = 10, dpi: int = 90,
+#: Size of an animation's frame in inches; at the default ``dpi`` of :func:`animate_fold`,
+#: 1080 x 506 pixels, with text at the size of a printed figure's.
+ANIMATION_FIGSIZE = (8.0, 3.75)
+
+
+def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps: int = 10, dpi: int = 135,
                  title: str | None = None) -> Path:
     """Write an animation of a fold: the ring in isometric 3D and the moment curve.
 
     Left: the centreline (units of ``R0``, centred by :func:`centred_points`, fixed cube
-    of limits, no axes box) at each frame's path point, with the loading points; right: ``M_bar(theta)`` with a marker
-    moving along it. Written with matplotlib's :class:`~matplotlib.animation.PillowWriter`
+    of limits, no axes box but a scale bar in ``R0``) at each frame's path point, with
+    the loading points; right: ``M_bar(theta)`` (the path's Hermite interpolant) with a
+    marker moving along it. Frames are :data:`ANIMATION_FIGSIZE` at ``dpi`` (1080 pixels
+    wide by default), titled with ``title`` over the design
+    (:func:`~ringfold.plotting.style.design_title`). Written with matplotlib's :class:`~matplotlib.animation.PillowWriter`
     (GIF; no external encoder needed) or :class:`~matplotlib.animation.FFMpegWriter` when
     ``path`` ends in ``.mp4``.
 
@@ -495,7 +540,7 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     frames, fps, dpi
         Number of frames (see :func:`ringfold.analysis.frame_indices`), frame rate, resolution.
     title
-        Figure title (default: the ring's description).
+        First line of the figure title (default: none; the design line is always there).
 
     Returns
     -------
@@ -510,8 +555,8 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     for i in indices:
         pts[i] = centred_points(result, i)
     p = result.path
-    fig = matplotlib.figure.Figure(figsize=(6.4, 3.0))
-    fig.subplots_adjust(left=0.01, right=0.98, bottom=0.17, top=0.86, wspace=0.25)
+    fig = matplotlib.figure.Figure(figsize=ANIMATION_FIGSIZE)
+    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.15, top=0.82, wspace=0.22)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax = fig.add_subplot(1, 2, 2)
     half = 1.05 * float(np.max(np.abs(pts[indices])))
@@ -522,26 +567,22 @@ def animate_fold(result: FoldResult, path: str | Path, *, frames: int = 36, fps:
     ax3.view_init(elev=ISOMETRIC_ELEVATION, azim=ISOMETRIC_AZIMUTH)
     # no axes box: drawing ticks and panes dominates the cost of a 3D frame
     ax3.set_axis_off()
+    _scale_bar(ax3, half, fontsize="small")
     first = np.vstack([pts[0], pts[0][:1]])
     (ring_line,) = ax3.plot(first[:, 0], first[:, 1], first[:, 2], color="C0", lw=1.4, gid="frame-ring")
     n = pts.shape[1]
     (ab,) = ax3.plot(pts[0, [0, n // 2], 0], pts[0, [0, n // 2], 1], pts[0, [0, n // 2], 2], ls="none", marker="o",
                      ms=3.5, color="C3")
-    ax.plot(p.theta, p.moment_bar, color="C0", lw=1.2, gid="moment")
+    ax.plot(*path_curve(result, "moment"), color="C0", lw=1.4, gid="moment")
     ax.axhline(0.0, color="0.3", lw=0.5, zorder=0.5)
     (marker,) = ax.plot([p.theta[0]], [p.moment_bar[0]], ls="none", marker="o", ms=5, color="C3",
                         gid="frame-marker")
-    # plain-text (unicode) labels: mathtext is parsed again on every frame and would
-    # dominate the cost of the animation
-    right = float(np.max(p.theta))
-    ax.set_xlim(0.0, right)
-    ticks = [k for k in range(5) if k * math.pi / 4 <= right * (1 + 1e-9)]
-    ax.set_xticks([k * math.pi / 4 for k in ticks], [("0", "π/4", "π/2", "3π/4", "π")[k] for k in ticks])
-    ax.set_xlabel("bending angle θ (rad)", fontsize="small")
-    ax.set_ylabel("moment M R₀ / GJ", fontsize="small")
-    ax.tick_params(labelsize="x-small")
-    fig.suptitle(title or result.ring.description, fontsize="small")
-    label = ax3.text2D(0.02, 0.02, "", transform=ax3.transAxes, fontsize="small")
+    # the shared (mathtext) labels: the GIF writer draws the still parts once; only the
+    # angle readout changes per frame, and it is plain text
+    angle_axis(ax, float(np.max(p.theta)))
+    ax.set_ylabel(MOMENT_LABEL)
+    fig.suptitle(design_title(result, heading=title), fontsize="medium")
+    label = ax3.text2D(0.02, 0.98, "", transform=ax3.transAxes, fontsize="medium", va="top")
     if suffix == ".gif":
         writer = _BlittingGifWriter(fps, [ring_line, ab, marker, label])
     else:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..io import load_result
 from ..plotting import study as sp
-from ..plotting.style import MODEL_LABELS, save_figure
+from ..plotting.style import save_figure
 from ..results import Model
 from ..studies import JobSource, StudyRun
 from ..workers import process_pool, stop_pool
@@ -78,8 +78,8 @@ def _render(task: _RenderTask) -> dict[str, Path]:
     result = run.result(task.case, task.model)
     case = run.study.case(task.case)
     path = task.out / "animations" / f"{case.slug}.gif"
-    sp.animate_fold(result, path, frames=task.frames,
-                    title=f"{run.study.title}: {case.label} ({MODEL_LABELS[task.model]} model)")
+    # the animation's own title line names the design run (curvature as run, model)
+    sp.animate_fold(result, path, frames=task.frames, title=run.study.title)
     return {f"animation:{task.case}": path}
 
 
