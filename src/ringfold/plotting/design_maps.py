@@ -7,6 +7,10 @@ designs) with the regions where the ring inverts or does not fold hatched and ou
 over one parameter they are curves on a background coloured by the classification;
 scattered designs (random samples, or grids whose axis differs per design) are drawn as
 coloured markers. Designs whose fold failed or was rejected are marked with a cross.
+Labels come from the shared table (:data:`ringfold.plotting.style.LABELS`); integer
+quantities (polygon sides, layers, loops) get integer ticks and cells of unit width
+centred on the integers; a curve is broken (NaN) where the classification changes;
+the title names the designs' shared values (:func:`~ringfold.plotting.style.design_title`).
 
 Like :mod:`ringfold.plotting`, figures are bare :class:`matplotlib.figure.Figure` objects
 (no pyplot state, works headless), and every artist that carries data has a ``gid``:
@@ -25,8 +29,10 @@ import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
-from .style import new_figure, save_figure
+from ..units import MM
+from .style import INTEGER_QUANTITIES, format_value, label, model_label, new_figure, save_figure
 
 __all__ = ["STATE_COLOURS", "design_map", "save_design_map"]
 
@@ -39,26 +45,22 @@ STATE_COLOURS = {
     "invalid": "#ffffff",   # design rejected (outside the admissible range, wrong model)
 }
 
-_LABELS = {
-    "curvature": "side curvature c = R0/Rn",
-    "curvature_fraction": "c as a fraction of the admissible range",
-    "sides": "polygon n",
-    "layers": "layers",
-    "corner_ratio": "rc / R0",
-    "aspect": "h / t",
-    "nu": "Poisson's ratio",
-    "packing_ratio": "packing ratio",
-    "peak_moment": "peak moment M_bar",
-    "energy_at_pi": "U_bar at pi",
-    "energy_barrier": "energy barrier U_bar",
-    "theta_at_peak": "theta at peak (rad)",
-    "side_curvature_ratio": "folded side |k1| / (4 pi R0 / L)",
-    "state": "classification",
-}
-
-
 def _label(name: str) -> str:
-    return _LABELS.get(name, name)
+    return label(name)
+
+
+def _is_integer(ds, name: str) -> bool:
+    """Whether the design parameter or quantity ``name`` takes integer values only."""
+    return name in INTEGER_QUANTITIES
+
+
+def _integer_axis(axis, values) -> None:
+    """Integer ticks on ``axis`` at most at the values drawn (all of them when few)."""
+    values = np.unique(np.asarray(values, dtype=float)[np.isfinite(values)]).astype(int)
+    if 0 < len(values) <= 12:
+        axis.set_ticks(values, [str(v) for v in values])
+    else:
+        axis.set_major_locator(MaxNLocator(integer=True))
 
 
 def _states(ds) -> np.ndarray:
@@ -102,8 +104,10 @@ def _check_single_valued(ds, axes: Sequence[str]) -> None:
                              f"select={{'{name}': ...}} (command line: --select {name}=VALUE)")
 
 
-def _edges(centres: np.ndarray) -> np.ndarray:
-    """Cell edges around sorted centres (midpoints; the ends mirrored)."""
+def _edges(centres: np.ndarray, integer: bool = False) -> np.ndarray:
+    """Cell edges around sorted centres (midpoints; the ends mirrored); unit cells about integers."""
+    if integer:
+        return np.concatenate([centres - 0.5, centres[-1:] + 0.5])
     if len(centres) == 1:
         return np.array([centres[0] - 0.5, centres[0] + 0.5])
     mid = 0.5 * (centres[1:] + centres[:-1])
@@ -111,7 +115,12 @@ def _edges(centres: np.ndarray) -> np.ndarray:
 
 
 def _grid(ds, x: str, y: str):
-    """Index arrays of a full grid over (x, y), or None if the designs are scattered."""
+    """Index arrays of a full grid over (x, y), or None if the designs are scattered.
+
+    An integer axis (:data:`~ringfold.plotting.style.INTEGER_QUANTITIES`) runs over every
+    integer between its smallest and largest value, so that its cells are centred on the
+    integers with unit width; integers no design has stay empty.
+    """
     xv, yv = ds[x].values.astype(float), ds[y].values.astype(float)
     ux, uy = np.unique(xv), np.unique(yv)
     if len(ux) * len(uy) != len(xv):
@@ -119,6 +128,12 @@ def _grid(ds, x: str, y: str):
     ix, iy = np.searchsorted(ux, xv), np.searchsorted(uy, yv)
     if len(set(zip(ix.tolist(), iy.tolist()))) != len(xv):
         return None
+    if _is_integer(ds, x):
+        ux = np.arange(ux[0], ux[-1] + 1.0)
+        ix = np.searchsorted(ux, xv)
+    if _is_integer(ds, y):
+        uy = np.arange(uy[0], uy[-1] + 1.0)
+        iy = np.searchsorted(uy, yv)
     return ux, uy, ix, iy
 
 
@@ -179,10 +194,43 @@ def design_map(ds, x: str | None = None, y: str | None = None, *,
         handles.append(Line2D([], [], color="k", marker="x", linestyle="none", label="failed / rejected"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
     if title is None:
-        fixed = {name: ds[name].values[0] for name in ("sides", "layers", "model") if name not in (x, y) and name in ds.coords}
-        title = ", ".join(f"{k} = {v}" for k, v in fixed.items())
+        title = _title(ds, (x, y))
     fig.suptitle(title)
     return fig
+
+
+def _title(ds, axes) -> str:
+    """What the designs on the map share: ring, ``R0``, ``t x h``, model (the design-title order)."""
+    def single(name):
+        if name in axes or name not in ds.coords:
+            return None
+        values = np.unique(ds[name].values)
+        return values[0] if len(values) == 1 else None
+
+    import json
+
+    settings = json.loads(ds.attrs.get("settings", "{}") or "{}")
+    parts = []
+    sides, layers = single("sides"), single("layers")
+    if sides is not None:
+        ring = f"{int(sides)}-gon rings"
+        parts.append(ring if layers in (None, 1) else f"{int(layers)}-layer {ring}")
+    elif layers is not None:
+        parts.append("single-layer rings" if int(layers) == 1 else f"{int(layers)}-layer rings")
+    for name, text in (("corner_ratio", r"r_c / R_0"), ("nu", r"\nu")):
+        value = single(name)
+        if value is not None:
+            parts.append(rf"${text} = {format_value(value)}$")
+    if "R0" in settings:
+        parts.append(rf"$R_0 = {format_value(settings['R0'] / MM)}$ mm")
+    aspect = single("aspect")
+    if "thickness" in settings and aspect is not None:
+        t = settings["thickness"] / MM
+        parts.append(rf"$t \times h = {format_value(t)} \times {format_value(t * float(aspect))}$ mm")
+    model = single("model")
+    if model is not None:
+        parts.append(model_label(str(model)))
+    return ", ".join(parts)
 
 
 def _state_codes(states: np.ndarray) -> np.ndarray:
@@ -201,23 +249,35 @@ def _values(ds, q: str, states: np.ndarray) -> np.ndarray:
     return np.where(np.isin(states, ["invalid"]), np.nan, v)
 
 
+def _broken(xs: np.ndarray, v: np.ndarray, st: np.ndarray):
+    """``xs, v`` with a NaN point between neighbours of different classification."""
+    cut = np.flatnonzero(st[1:] != st[:-1]) + 1
+    return np.insert(xs, cut, np.nan), np.insert(v, cut, np.nan)
+
+
 def _curve(ax, ds, x, q, states, failed):
     xv = ds[x].values.astype(float)
     order = np.argsort(xv)
     xs, st = xv[order], states[order]
-    edges = _edges(xs)
+    edges = _edges(xs, integer=_is_integer(ds, x) and len(np.unique(xs)) == len(xs))
     for i, s in enumerate(st):
         ax.axvspan(edges[i], edges[i + 1], color=STATE_COLOURS.get(s, "#e41a1c"), alpha=0.25 if q != "state" else 0.9,
                    linewidth=0, gid=f"region-{s}")
     if q != "state":
         v = _values(ds, q, states)[order]
-        ax.plot(xs, v, "-", color="k", marker=".", markersize=3, gid=f"map-{q}")
+        # a change of classification is a jump, not a trend: the line is broken there
+        ax.plot(*_broken(xs, v, st), "-", color="k", marker=".", markersize=3, gid=f"map-{q}")
         straight = np.asarray(ds["straight_sides"].values, dtype=bool)[order] & (st == "foldable")
         if straight.any():
             ax.plot(xs[straight], v[straight], "o", markerfacecolor="none", markeredgecolor="#377eb8",
                     markersize=6, linestyle="none", gid="straight-sides", label="straight folded sides")
             ax.legend(loc="best", fontsize="small", frameon=False)
         ax.set_ylabel(_label(q))
+        if _is_integer(ds, q):
+            _integer_axis(ax.yaxis, v)
+            finite = v[np.isfinite(v)]
+            if finite.size:
+                ax.set_ylim(finite.min() - 0.5, finite.max() + 0.5)
         fx = failed[order]
         if fx.any():
             ax.plot(xs[fx], np.where(np.isfinite(v[fx]), v[fx], np.nanmin(v) if np.isfinite(v).any() else 0.0),
@@ -228,13 +288,15 @@ def _curve(ax, ds, x, q, states, failed):
         if fx.any():
             ax.plot(xs[fx], np.full(fx.sum(), 0.5), "x", color="k", gid="failed", transform=ax.get_xaxis_transform())
     ax.set_xlim(edges[0], edges[-1])
+    if _is_integer(ds, x):
+        _integer_axis(ax.xaxis, xs)
     ax.set_xlabel(_label(x))
     ax.set_title(_label(q))
 
 
 def _heat(ax, ds, x, y, q, states, failed, grid):
     ux, uy, ix, iy = grid
-    ex, ey = _edges(ux), _edges(uy)
+    ex, ey = _edges(ux, _is_integer(ds, x)), _edges(uy, _is_integer(ds, y))
     codes = np.full((len(uy), len(ux)), np.nan)
     codes[iy, ix] = _state_codes(states)
     if q == "state":
@@ -244,7 +306,9 @@ def _heat(ax, ds, x, y, q, states, failed, grid):
         z = np.full((len(uy), len(ux)), np.nan)
         z[iy, ix] = _values(ds, q, states)
         mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(z), cmap="viridis", shading="flat", gid=f"map-{q}")
-        ax.figure.colorbar(mesh, ax=ax, label=_label(q))
+        bar = ax.figure.colorbar(mesh, ax=ax, label=_label(q))
+        if _is_integer(ds, q):
+            _integer_axis(bar.ax.yaxis, z.ravel())
         names = list(STATE_COLOURS)
         for s, hatch in (("inverts", "//"), ("unfoldable", "\\\\")):
             mask = (codes == names.index(s)).astype(float)
@@ -257,9 +321,17 @@ def _heat(ax, ds, x, y, q, states, failed, grid):
     fx = failed
     if fx.any():
         ax.plot(ux[ix[fx]], uy[iy[fx]], "x", color="k", gid="failed")
+    _label_axes(ax, ds, x, y)
+    ax.set_title(_label(q))
+
+
+def _label_axes(ax, ds, x: str, y: str) -> None:
+    """Shared labels on both axes, integer ticks at the designs' values on integer axes."""
+    for name, axis in ((x, ax.xaxis), (y, ax.yaxis)):
+        if _is_integer(ds, name):
+            _integer_axis(axis, ds[name].values)
     ax.set_xlabel(_label(x))
     ax.set_ylabel(_label(y))
-    ax.set_title(_label(q))
 
 
 def _cell_boundaries(ex: np.ndarray, ey: np.ndarray, mask: np.ndarray) -> list:
@@ -288,7 +360,9 @@ def _scatter(ax, ds, x, y, q, states, failed):
         v = _values(ds, q, states)
         ok = np.isfinite(v)
         sc = ax.scatter(xv[ok], yv[ok], c=v[ok], cmap="viridis", s=30, marker="s", gid=f"map-{q}")
-        ax.figure.colorbar(sc, ax=ax, label=_label(q))
+        bar = ax.figure.colorbar(sc, ax=ax, label=_label(q))
+        if _is_integer(ds, q):
+            _integer_axis(bar.ax.yaxis, v[ok])
         for s in ("inverts", "unfoldable"):
             m = states == s
             if m.any():
@@ -296,8 +370,7 @@ def _scatter(ax, ds, x, y, q, states, failed):
                            linewidths=1.2, gid=f"region-{s}")
     if failed.any():
         ax.plot(xv[failed], yv[failed], "x", color="k", gid="failed")
-    ax.set_xlabel(_label(x))
-    ax.set_ylabel(_label(y))
+    _label_axes(ax, ds, x, y)
     ax.set_title(_label(q))
 
 
