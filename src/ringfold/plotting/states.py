@@ -17,7 +17,7 @@ import numpy as np
 
 from ..states.state import Stability
 from .study import folded_outline
-from .style import PAGE_WIDTH, new_figure
+from .style import ENERGY_LABEL, LABELS, MOMENT_LABEL, PAGE_WIDTH, THETA_LABEL, design_title, new_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -62,7 +62,9 @@ def plot_state_gallery(catalog: StateCatalog, *, columns: int | None = None) -> 
                      fontsize="x-small")
     for ax in axes[len(states):]:
         ax.set_axis_off()
-    fig.suptitle(f"states of the {catalog.ring.description} (scale: {half:.2f} R0 half width)", fontsize="small")
+    fig.suptitle(design_title(ring=catalog.ring, section=catalog.section,
+                              heading=rf"states (each in its own plane; half width ${half:.2f}\,R_0$)", wrap=True),
+                 fontsize="small")
     return fig
 
 
@@ -93,8 +95,8 @@ def plot_levels(catalog: StateCatalog) -> Figure:
         ax.annotate("", xy=(x, b.peak), xytext=(x, catalog.states[b.start].energy_bar),
                     arrowprops=dict(arrowstyle="->", color="0.5", lw=0.7), gid="barrier")
     ax.set_xticks(range(len(loops)), ["non-planar" if n < 0 else f"{n} loop{'s' if n != 1 else ''}" for n in loops])
-    ax.set_ylabel(r"energy $\bar U = U R_0 / GJ$")
-    ax.set_title(catalog.ring.description, fontsize="small")
+    ax.set_ylabel(ENERGY_LABEL)
+    ax.set_title(design_title(ring=catalog.ring, section=catalog.section, wrap=True), fontsize="small")
     return fig
 
 
@@ -146,9 +148,9 @@ def plot_atlas(atlas, *, energy_window: float = 1.6) -> Figure:
     limit = energy_window * max(top, 1e-9)
     hidden = _draw_families(ax, atlas, "energy_bar", limit)
     ax.set_ylim(-0.03 * limit, limit)
-    ax.set_ylabel(r"energy $\bar U = U R_0 / GJ$")
+    ax.set_ylabel(ENERGY_LABEL)
     _draw_families(ax_pack, atlas, "packing_ratio", math.inf)
-    ax_pack.set_ylabel("packing ratio")
+    ax_pack.set_ylabel(LABELS["packing_ratio"])
     packing = [m.packing_ratio for f in atlas.families for m in f.members if math.isfinite(m.packing_ratio)]
     ax_pack.set_ylim(0.0, 1.05 * max(packing + [1.0]))
     title = atlas.title + (f"\n(families {', '.join(map(str, hidden))} lie above the energy frame)" if hidden else "")
@@ -163,7 +165,7 @@ def plot_atlas(atlas, *, energy_window: float = 1.6) -> Figure:
                       gid="stable-count")
         ax_count.set_ylim(0, max(n for _, n in counts) + 1)
     ax_count.set_ylabel("stable")
-    ax_count.set_xlabel(r"side curvature $c = R_0 / R_n$")
+    ax_count.set_xlabel(LABELS["curvature"])
     return fig
 
 
@@ -190,8 +192,8 @@ def plot_bifurcation_diagram(diagram, *, title: str = "", ax=None) -> Figure:
             m = float(np.interp(node.lam, *_monotone(b.path.lam, b.path.observables[:, 0])))
             ax.plot([node.lam], [m], "o", mfc="none", color="k", ms=6, gid="branch-point")
     ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_xlabel(r"bending angle $\theta$ (rad)")
-    ax.set_ylabel(r"moment $\bar M = M R_0 / GJ$")
+    ax.set_xlabel(THETA_LABEL)
+    ax.set_ylabel(MOMENT_LABEL)
     if title:
         ax.set_title(title, fontsize="small")
     ax.legend(fontsize="x-small", frameon=False)
