@@ -100,8 +100,8 @@ LABELS: dict[str, str] = {
     "corner_ratio": r"corner radius $r_c / R_0$",
     "aspect": r"aspect ratio $h / t$",
     "nu": r"Poisson's ratio $\nu$",
-    "packing_ratio": r"packing ratio $A_\mathrm{folded} / A_\mathrm{deployed}$",
-    "packing_percent": r"packing ratio $A_\mathrm{folded} / A_\mathrm{deployed}$ (%)",
+    "packing_ratio": "packing ratio (folded / deployed area)",
+    "packing_percent": "packing ratio (%)",
     "peak_moment": r"peak moment $\bar M_\mathrm{peak}$",
     "theta_at_peak": r"$\theta$ at the peak moment (rad)",
     "energy_at_pi": r"energy $\bar U(\pi)$",
@@ -138,7 +138,7 @@ MODEL_LABELS = {Model.ROD: "Kirchhoff rod", Model.DER: "full-ring rod", Model.FE
 CENTRELINE_SUBDIVISIONS = 4
 
 #: Hermite subdivisions of each path interval when drawing ``M_bar(theta)`` or ``U_bar(theta)``.
-PATH_SUBDIVISIONS = 12
+PATH_SUBDIVISIONS = 16
 
 #: Resolution of PNG files.
 SAVE_DPI = 150
@@ -302,7 +302,7 @@ def design_title(result: FoldResult | None = None, *, ring=None, section=None, m
         The ring (or a sequence of rings: what they all share is named) and section
         (either may be omitted without ``result``).
     model
-        A :class:`Model`, or a sequence of models (named with "and").
+        A :class:`Model`, or a sequence of models (``A, B and C``).
     heading
         A first line (a study's title, for example).
     wrap
@@ -328,7 +328,8 @@ def design_title(result: FoldResult | None = None, *, ring=None, section=None, m
         second.append(section_text(section))
     if model is not None:
         models = [model] if isinstance(model, (str, Model)) else list(model)
-        second.append(" and ".join(model_label(m) for m in models))
+        names = [model_label(m) for m in models]
+        second.append(names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1])
     if wrap and first and second:
         line = ", ".join(first) + ",\n" + ", ".join(second)
     else:
