@@ -80,13 +80,15 @@ sphinx_gallery_conf = {
     "examples_dirs": ["examples"],
     "gallery_dirs": ["auto_examples"],
     "filename_pattern": r"/plot_",       # every plot_*.py is executed
-    "image_scrapers": ("matplotlib", "figure_scraper.scrape_bare_figures"),
+    # the bare-figure scraper first: pyplot closes its figures after scraping them
+    "image_scrapers": ("figure_scraper.scrape_bare_figures", "matplotlib"),
     "within_subsection_order": "FileNameSortKey",
     "download_all_examples": False,
     "remove_config_comments": True,
     "abort_on_example_error": True,
     "show_memory": False,
     "min_reported_time": 1,
+    "capture_repr": (),                  # show what the scripts print, not the last value
     "reset_modules": ("matplotlib",),
 }
 
