@@ -28,12 +28,14 @@ __all__ = [
     "FoldState",
     "FoldSummary",
     "FoldedShape",
+    "PathPassage",
     "SideCurvature",
     "SnappingPoint",
     "folded_shape",
     "folded_side_curvature",
     "force_free_folded_energy",
     "frame_indices",
+    "path_passages",
     "snapping_point",
     "summarize",
     "unloaded_equilibria",
@@ -334,6 +336,70 @@ def _model_description(result: FoldResult) -> str:
     if result.model.value == "fe":
         return "finite elements (CalculiX beam elements)"
     return f"{result.model.value} model"
+
+
+@dataclass(frozen=True)
+class PathPassage:
+    """A place where the folding path makes the strip pass through itself.
+
+    Attributes
+    ----------
+    theta : float
+        Bending angle (rad) where the two strands meet (linear between path points).
+    s : tuple of float
+        Arc-length positions of the two strands from loading corner ``A``, over the ring
+        length (in [0, 1)).
+    segments : int
+        How many neighbouring segment pairs meet there (one place of the ring, counted once).
+    """
+
+    theta: float
+    s: tuple[float, float]
+    segments: int
+
+
+def path_passages(result: FoldResult) -> tuple[PathPassage, ...]:
+    """Where along the path the strip passes through itself (:func:`shape.find_passages`
+    on the full-ring configurations of consecutive path points).
+
+    Neighbouring segment pairs meeting between the same two path points (within three
+    segments on both strands) are one passage. A reliable answer where strands keep apart
+    (a path with contact: the check that no strand tunnelled through another, independent
+    of the barrier) or swap sides clearly. Not where strands of a model without contact
+    lie on each other: the symmetric folds of the regular polygons bring mirror-image
+    strands onto a plane of symmetry together, the side each lies on is then round-off,
+    and the passages found change with the path's step (measured on the concave hexagon's
+    rod path: two, none, four, none at steps 0.5, 0.1, 0.05, 0.02), which is why
+    :func:`summarize` does not report them.
+    """
+    n_points = len(result.path)
+    if n_points < 2:
+        return ()
+    confs = [result.configuration(i) for i in range(n_points)]
+    found = shape.find_passages([c.points for c in confs])
+    places: list[list] = []
+    for p in found:
+        n = len(confs[p.frame].points)
+        for place in places:
+            q = place[0]
+            if q.frame == p.frame and _cyclic_gap(q.i, p.i, n) <= 3 and _cyclic_gap(q.j, p.j, n) <= 3:
+                place.append(p)
+                break
+        else:
+            places.append([p])
+    out = []
+    for place in places:
+        first = place[0]
+        before, after = confs[first.frame - 1], confs[first.frame]
+        theta = before.theta + first.fraction * (after.theta - before.theta)
+        s_next = np.append(after.s[1:], after.length)
+        s = tuple(float(0.5 * (after.s[k] + s_next[k]) / after.length) for k in (first.i, first.j))
+        out.append(PathPassage(theta=float(theta), s=s, segments=len(place)))
+    return tuple(out)
+
+
+def _cyclic_gap(a: int, b: int, n: int) -> int:
+    return min(abs(a - b), n - abs(a - b))
 
 
 def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVISIONS) -> FoldSummary:

@@ -21,13 +21,15 @@ Contents
 * :func:`find_self_contacts`, :func:`self_intersects` -- detection of places
   where the strip (of cross-section size ``section_size``) passes through
   itself in 3D, as opposed to layers stacked side by side.
+* :func:`find_passages` -- the moments where a *moving* centreline passes
+  through itself: two strands that swap sides between two frames of a path.
 
 Contract
 --------
 * Inputs are converted with :func:`numpy.asarray` to ``float64`` and must be
   finite; wrong shapes raise :class:`ValueError`.  Inputs are never modified.
 * The functions are pure (no printing, no plotting, no global state) and
-  depend only on numpy and shapely.
+  depend only on numpy, scipy's KD-tree and shapely.
 * Loops of a folded ring may lie exactly on top of each other (coincident up
   to ~1e-9 relative noise); :func:`filled_area` snaps coordinates to a grid so
   that such coverings become exactly coincident before the planar arrangement
@@ -51,11 +53,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 
 __all__ = [
     "Contact",
+    "Passage",
     "best_fit_plane",
     "filled_area",
+    "find_passages",
     "find_self_contacts",
     "loop_count",
     "packing_ratio",
@@ -833,3 +838,171 @@ def self_intersects(points: np.ndarray, section_size: float, **kw: float | None)
         ``True`` if :func:`find_self_contacts` reports at least one contact.
     """
     return len(find_self_contacts(points, section_size, **kw)) > 0
+
+
+# ---------------------------------------------------------------------------
+# passages of a moving centreline through itself
+# ---------------------------------------------------------------------------
+
+#: Strands meeting at less than this angle (radians) are layers sliding along each
+#: other: the side they lie on is not defined well enough to tell a passage.
+_PASSAGE_MIN_ANGLE = float(np.deg2rad(5.0))
+
+#: Signed distances between the two strands' lines below this fraction of the longest
+#: segment count as touching, not as lying on one side (a zero-thickness model's folded
+#: loops lie exactly on top of each other; touching is not passing through).
+_PASSAGE_TOUCH_RTOL = 1e-7
+
+#: Four instants of the motion between two frames that fix the signed volume's cubic, and
+#: the grid on which its sign changes are looked for (then refined by bisection).
+_PASSAGE_FIT_AT = np.linspace(0.0, 1.0, 4)
+_PASSAGE_FIT = np.linalg.inv(np.vander(_PASSAGE_FIT_AT, 4, increasing=True))
+_PASSAGE_GRID = np.linspace(0.0, 1.0, 17)
+
+
+@dataclass(frozen=True)
+class Passage:
+    """Two strands of a moving closed centreline passing through each other.
+
+    Attributes
+    ----------
+    frame : int
+        Index of the later of the two frames between which it happens.
+    i, j : int
+        The two segments (``i < j``; segment ``k`` joins ``points[k]`` to
+        ``points[(k + 1) % n]``).
+    fraction : float
+        Where in the straight-line motion from frame ``frame - 1`` to ``frame``
+        the two segments meet, in (0, 1).
+    point : numpy.ndarray, shape (3,)
+        Where they meet (input length unit; excluded from equality and hashing).
+    """
+
+    frame: int
+    i: int
+    j: int
+    fraction: float
+    point: np.ndarray = field(compare=False)
+
+
+def _triple(P0, D, i, j, tau):
+    """Signed volume ``((a1 - a0) x (b1 - b0)) . (b0 - a0)`` of segment pairs ``(i, j)``
+    of the polyline ``P0 + tau D`` (closed; ``tau`` per pair)."""
+    n = len(P0)
+    t = tau[:, None]
+    a0 = P0[i] + t * D[i]
+    a1 = P0[(i + 1) % n] + t * D[(i + 1) % n]
+    b0 = P0[j] + t * D[j]
+    b1 = P0[(j + 1) % n] + t * D[(j + 1) % n]
+    return np.einsum("ij,ij->i", np.cross(a1 - a0, b1 - b0), b0 - a0), a0, a1 - a0, b0, b1 - b0
+
+
+def find_passages(frames, min_index_separation: int = 3) -> list[Passage]:
+    """The places where a closed centreline moving through ``frames`` passes through itself.
+
+    Between two consecutive frames every node moves on a straight line. Two segments pass
+    through each other when the signed volume of their four end points changes sign
+    while the point where their lines meet lies on both segments: the strands have
+    swapped sides without going round each other, which a solid strip cannot do. Strands
+    that come to touch (a zero-thickness model's coincident loops) and strands nearly
+    parallel (layers sliding along each other, within 5 degrees) are not passages.
+
+    Parameters
+    ----------
+    frames : sequence of array_like, each of shape (n, 3)
+        The closed centreline (last point not repeated) at successive instants, same
+        ``n`` and node order in every frame, any length unit.
+    min_index_separation : int
+        Segments closer than this along the ring (cyclically, in segments) are not
+        compared (neighbours share nodes); at least 2.
+
+    Returns
+    -------
+    list of Passage
+        Sorted by frame, then segments. Each sign change on each candidate pair is
+        found if the motion between two frames changes the sign at most once per third
+        of the interval (frames close enough to follow the motion).
+
+    Notes
+    -----
+    Candidate pairs come from a KD-tree of the segment midpoints of the earlier frame,
+    within the longest segment plus twice the largest node displacement (two segments
+    that meet during the motion are never farther apart at its start), less those whose
+    swept boxes do not overlap: the cost grows about linearly with ``n`` per frame pair.
+    """
+    if int(min_index_separation) < 2:
+        raise ValueError(f"min_index_separation must be at least 2, got {min_index_separation}")
+    sep = int(min_index_separation)
+    frames = [_as_points(f, 3, "frame") for f in frames]
+    if not frames:
+        return []
+    n = len(frames[0])
+    if any(len(f) != n for f in frames):
+        raise ValueError("every frame must have the same number of points")
+    if n < 2 * sep + 2:
+        return []
+    out: list[Passage] = []
+    for k in range(1, len(frames)):
+        P0, P1 = frames[k - 1], frames[k]
+        D = P1 - P0
+        seg = max(float(np.max(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1))) for P in (P0, P1))
+        move = float(np.max(np.linalg.norm(D, axis=1)))
+        if move == 0.0:
+            continue
+        mids = 0.5 * (P0 + np.roll(P0, -1, axis=0))
+        pairs = cKDTree(mids).query_pairs(seg + 2.0 * move, output_type="ndarray")
+        if not len(pairs):
+            continue
+        i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+        gap = np.minimum(j - i, n - (j - i))
+        i, j = i[gap >= sep], j[gap >= sep]
+        # a segment sweeps the convex hull of its four end positions: pairs whose boxes
+        # round those hulls do not overlap never meet
+        ends = np.stack([P0, np.roll(P0, -1, axis=0), P1, np.roll(P1, -1, axis=0)])
+        box_lo, box_hi = ends.min(axis=0), ends.max(axis=0)
+        meet = np.all((box_lo[i] <= box_hi[j]) & (box_lo[j] <= box_hi[i]), axis=1)
+        i, j = i[meet], j[meet]
+        if not len(i):
+            continue
+        touch = _PASSAGE_TOUCH_RTOL * seg
+        # the signed volume is a cubic in tau: its coefficients from four samples, then
+        # its signs on a fine grid (a sample where the strands touch takes no side)
+        raw = np.array([_triple(P0, D, i, j, np.full(len(i), tau))[0] for tau in _PASSAGE_FIT_AT])
+        coef = _PASSAGE_FIT @ raw  # rows: tau^0 .. tau^3
+        _, _, a, _, b = _triple(P0, D, i, j, np.full(len(i), 0.5))
+        scale = touch * np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        grid = _PASSAGE_GRID[:, None]
+        vol = coef[0] + grid * (coef[1] + grid * (coef[2] + grid * coef[3]))
+        sign = np.where(np.abs(vol) > scale, np.sign(vol), 0.0)
+        rows = np.arange(len(_PASSAGE_GRID))[:, None]
+        last = np.maximum.accumulate(np.where(sign != 0.0, rows, -1), axis=0)  # last side taken
+        prev = np.vstack([np.full((1, len(i)), -1), last[:-1]])
+        cols = np.arange(len(i))[None, :]
+        prev_sign = np.where(prev >= 0, sign[np.maximum(prev, 0), cols], 0.0)
+        q_hi, m = np.nonzero((sign != 0.0) & (prev_sign != 0.0) & (sign != prev_sign))
+        if not len(m):
+            continue
+        q_lo = prev[q_hi, m]
+        ci, cj, cc = i[m], j[m], coef[:, m]
+        lo, hi = _PASSAGE_GRID[q_lo], _PASSAGE_GRID[q_hi]
+        s_lo = sign[q_lo, m]
+        for _ in range(52):
+            mid = 0.5 * (lo + hi)
+            v = cc[0] + mid * (cc[1] + mid * (cc[2] + mid * cc[3]))
+            same = np.sign(v) == s_lo
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        tau = 0.5 * (lo + hi)
+        _, a0, a, b0, b = _triple(P0, D, ci, cj, tau)
+        cross = np.cross(a, b)
+        cn = np.linalg.norm(cross, axis=1)
+        sin = cn / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+        w = b0 - a0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.einsum("ij,ij->i", np.cross(w, b), cross) / cn ** 2
+            r = np.einsum("ij,ij->i", np.cross(w, a), cross) / cn ** 2
+        hit = (sin > np.sin(_PASSAGE_MIN_ANGLE)) & (s >= 0.0) & (s <= 1.0) & (r >= 0.0) & (r <= 1.0)
+        for h in np.flatnonzero(hit):
+            out.append(Passage(frame=k, i=int(ci[h]), j=int(cj[h]), fraction=float(tau[h]),
+                               point=a0[h] + s[h] * a[h]))
+    out.sort(key=lambda p: (p.frame, p.i, p.j))
+    return out

@@ -475,3 +475,50 @@ def test_filled_area_robust_on_random_tangled_polygons() -> None:
         p_hat = np.mean(_winding_by_angles(pts, q) != 0)
         sigma = np.sqrt(max(p_hat * (1.0 - p_hat), 1e-3) / len(q))
         assert abs(p_hat - area / 4.0) < 5.0 * sigma
+
+
+# --- passages of a moving centreline through itself ---------------------------------------
+def _crossing_curve(z: float, n: int = 200) -> np.ndarray:
+    """A closed 3D figure-eight whose two strands cross over the origin ``2 z`` apart
+    (the strand through t = 0 at height ``z``, the one through t = pi at ``-z``); the
+    nodes sit half a step off the crossing."""
+    t = 2.0 * np.pi * (np.arange(n) + 0.5) / n
+    return np.c_[np.sin(t), 0.5 * np.sin(2.0 * t), z * np.cos(t)]
+
+
+def test_a_strand_moved_through_another_is_one_passage_where_and_when_they_meet():
+    z0, z1 = 0.3, -0.2
+    passages = shape.find_passages([_crossing_curve(z0), _crossing_curve(z1)])
+    assert len(passages) == 1
+    p = passages[0]
+    # the heights move linearly, so the strands meet where z(tau) = 0 (up to the chord
+    # sag of the half-step-off nodes, which shifts the meeting by O(h^2))
+    assert p.frame == 1 and abs(p.fraction - z0 / (z0 - z1)) < 1e-3
+    assert np.linalg.norm(p.point) < 1e-2
+    assert (p.i, p.j) == (99, 199)  # the segments over t = pi and t = 0
+
+
+def test_strands_that_come_to_touch_or_move_rigidly_do_not_pass_through_each_other():
+    touch = [_crossing_curve(z) for z in (0.3, 0.1, 0.0)]
+    assert shape.find_passages(touch) == []
+    back = [_crossing_curve(z) for z in (0.3, 0.02, 0.3)]
+    assert shape.find_passages(back) == []
+    base = _crossing_curve(0.3)
+    c, s = np.cos(0.4), np.sin(0.4)
+    turned = base @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T + [0.5, -0.2, 0.1]
+    assert shape.find_passages([base, turned]) == []
+
+
+def test_passages_are_found_in_small_steps_as_in_one():
+    zs = np.linspace(0.3, -0.25, 7)
+    many = shape.find_passages([_crossing_curve(z) for z in zs])
+    assert len(many) == 1
+    k = many[0].frame
+    assert zs[k - 1] > 0.0 > zs[k]
+
+
+def test_passages_reject_frames_of_different_sizes():
+    with pytest.raises(ValueError, match="same number of points"):
+        shape.find_passages([_crossing_curve(0.1, 100), _crossing_curve(0.1, 120)])
+    with pytest.raises(ValueError, match="at least 2"):
+        shape.find_passages([_crossing_curve(0.1)], min_index_separation=1)

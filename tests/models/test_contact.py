@@ -20,6 +20,7 @@ from ringfold import (
     fold,
     summarize,
 )
+from ringfold.analysis import path_passages
 from ringfold.der import ContactOptions, DEROptions
 from ringfold.der import contact as C
 from ringfold.der.model import DiscreteRingProblem
@@ -344,6 +345,17 @@ def test_concave_limit_hexagon_does_not_pass_through_itself(contact_folds):
     assert _min_gap(result) >= 0.0
     s = summarize(result)
     assert s.loops == 1
+
+
+@pytest.mark.parametrize("ring", [ring_from_dict(STADIUM), PolygonRing(6, admissible_curvature_range(6)[0])],
+                         ids=["stadium", "hexagon-concave-limit"])
+def test_strands_that_pass_through_each_other_without_contact_go_round_with_it(contact_folds, ring):
+    """An independent check of no tunnelling: the signed volume of every pair of strands
+    between consecutive path points (analysis.path_passages, which knows nothing of the
+    barrier) changes sign on the contact-free path and never on the path with contact."""
+    free = fold(ring, model=Model.DER, options=DEROptions(nodes=120, stability=False))
+    assert len(path_passages(free)) >= 1
+    assert path_passages(contact_folds(ring)) == ()
 
 
 @pytest.mark.slow
