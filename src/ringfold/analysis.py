@@ -338,6 +338,11 @@ def _model_description(result: FoldResult) -> str:
     return f"{result.model.value} model"
 
 
+#: A passage through itself counts when the strands lie more than this fraction of the
+#: section's smaller side (the thickness ``t``) apart on either side of it.
+PASSAGE_CLEARANCE = 0.5
+
+
 @dataclass(frozen=True)
 class PathPassage:
     """A place where the folding path makes the strip pass through itself.
@@ -350,7 +355,8 @@ class PathPassage:
         Arc-length positions of the two strands from loading corner ``A``, over the ring
         length (in [0, 1)).
     segments : int
-        How many neighbouring segment pairs meet there (one place of the ring, counted once).
+        How many neighbouring segment pairs meet there, between consecutive path points
+        (a crossing that slides along the strands as it cuts through them).
     """
 
     theta: float
@@ -362,27 +368,30 @@ def path_passages(result: FoldResult) -> tuple[PathPassage, ...]:
     """Where along the path the strip passes through itself (:func:`shape.find_passages`
     on the full-ring configurations of consecutive path points).
 
+    Only clear passages count: the two strands lie more than
+    :data:`PASSAGE_CLEARANCE` times the section's smaller side apart on one side before
+    and on the other side after. Strands of a model without contact may lie on each other
+    (the symmetric folds bring mirror-image strands together on a plane of symmetry):
+    there the side each lies on is round-off or drifts by a fraction of the thickness,
+    and such sign changes depend on the path's step (measured on the concave hexagon's
+    rod path without the clearance: two, none, four, none at steps 0.5, 0.1, 0.05, 0.02).
     Neighbouring segment pairs meeting between the same two path points (within three
-    segments on both strands) are one passage. A reliable answer where strands keep apart
-    (a path with contact: the check that no strand tunnelled through another, independent
-    of the barrier) or swap sides clearly. Not where strands of a model without contact
-    lie on each other: the symmetric folds of the regular polygons bring mirror-image
-    strands onto a plane of symmetry together, the side each lies on is then round-off,
-    and the passages found change with the path's step (measured on the concave hexagon's
-    rod path: two, none, four, none at steps 0.5, 0.1, 0.05, 0.02), which is why
-    :func:`summarize` does not report them.
+    segments on both strands) are one passage.
     """
     n_points = len(result.path)
     if n_points < 2:
         return ()
     confs = [result.configuration(i) for i in range(n_points)]
-    found = shape.find_passages([c.points for c in confs])
+    clearance = PASSAGE_CLEARANCE * min(result.section.thickness, result.section.height)
+    found = shape.find_passages([c.points for c in confs], clearance=clearance)
+    # a crossing sliding along the strands meets successive segment pairs in successive
+    # intervals: chain those within three segments and two path points into one place
     places: list[list] = []
     for p in found:
         n = len(confs[p.frame].points)
         for place in places:
-            q = place[0]
-            if q.frame == p.frame and _cyclic_gap(q.i, p.i, n) <= 3 and _cyclic_gap(q.j, p.j, n) <= 3:
+            q = place[-1]
+            if (p.frame - q.frame <= 2 and _cyclic_gap(q.i, p.i, n) <= 3 and _cyclic_gap(q.j, p.j, n) <= 3):
                 place.append(p)
                 break
         else:
@@ -406,7 +415,12 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
     """All SPEC 4 answers for one fold (``outline_subdivisions``: see :func:`folded_shape`).
 
     Every quantity is computed from a path that supports it, or ``None`` with the reason
-    in :attr:`FoldSummary.null_reasons`.
+    in :attr:`FoldSummary.null_reasons`. ``extra["passes_through_itself"]`` and
+    ``extra["passages"]`` (bending angle, the two strands' arc positions over the ring
+    length) say whether and where the path makes the strip pass through itself
+    (:func:`path_passages`): a model without contact allows it, a real strip does not;
+    the classification is the model's (the source study's 3D finite elements, with
+    contact, reach the same multi-loop states where the rod passes through itself).
     """
     p = result.path
     ring = result.ring
@@ -438,6 +452,7 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
     stable = [e for e in eqs if e.stable]
     unstable = [e for e in eqs if not e.stable]
     shape_end = folded_shape(result, outline_subdivisions=outline_subdivisions) if reached_pi else None
+    crossings = path_passages(result)
     folded_names = ("loops", "packing_ratio", "straight_sides", "self_intersecting", "energy_at_pi",
                     "side_curvature_ratio", "planarity", "turning_number")
     if shape_end is None:
@@ -512,6 +527,8 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
             "planarity": shape_end.planarity if shape_end else None,
             "turning_number": shape_end.turning_number if flat else None,
             **({"state_reason": state_reason} if state_reason else {}),
+            "passes_through_itself": bool(crossings),
+            "passages": [{"theta": c.theta, "s_over_length": list(c.s), "segments": c.segments} for c in crossings],
         },
         null_reasons=nulls,
     )

@@ -49,6 +49,7 @@ What this module does not do
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -897,7 +898,30 @@ def _triple(P0, D, i, j, tau):
     return np.einsum("ij,ij->i", np.cross(a1 - a0, b1 - b0), b0 - a0), a0, a1 - a0, b0, b1 - b0
 
 
-def find_passages(frames, min_index_separation: int = 3) -> list[Passage]:
+def _line_separation(P: np.ndarray, i: int, j: int) -> float:
+    """Signed distance between the lines of segments ``i`` and ``j`` of the closed
+    polyline ``P`` (sign of ``((a1 - a0) x (b1 - b0)) . (b0 - a0)``; 0 if parallel)."""
+    n = len(P)
+    a = P[(i + 1) % n] - P[i]
+    b = P[(j + 1) % n] - P[j]
+    c = np.cross(a, b)
+    cn = float(np.linalg.norm(c))
+    return float(np.dot(c, P[j] - P[i]) / cn) if cn > 0.0 else 0.0
+
+
+def _clear_sides(frames, k: int, i: int, j: int, clearance: float, reach: int) -> bool:
+    """Whether the lines of segments ``i``, ``j`` lie more than ``clearance`` apart on
+    opposite sides somewhere before frame ``k`` (from ``k - 1`` back) and from frame ``k``
+    on, within ``reach`` frames either way."""
+    before = next((d for q in range(k - 1, max(-1, k - 1 - reach), -1)
+                   if abs(d := _line_separation(frames[q], i, j)) > clearance), 0.0)
+    after = next((d for q in range(k, min(len(frames), k + reach))
+                  if abs(d := _line_separation(frames[q], i, j)) > clearance), 0.0)
+    return before * after < 0.0
+
+
+def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
+                  reach: int = 50) -> list[Passage]:
     """The places where a closed centreline moving through ``frames`` passes through itself.
 
     Between two consecutive frames every node moves on a straight line. Two segments pass
@@ -915,6 +939,15 @@ def find_passages(frames, min_index_separation: int = 3) -> list[Passage]:
     min_index_separation : int
         Segments closer than this along the ring (cyclically, in segments) are not
         compared (neighbours share nodes); at least 2.
+    clearance : float
+        Only passages where the two strands' lines lie more than this far apart on one
+        side before and on the other side after count (looked for up to ``reach`` frames
+        either way; same length unit): strands of a model without thickness that drift
+        through each other by less (lying on each other, within round-off or within a
+        fraction of the strip's thickness) have not clearly swapped sides. 0: every sign
+        change counts.
+    reach : int
+        How many frames before and after a sign change ``clearance`` is looked for.
 
     Returns
     -------
@@ -932,6 +965,8 @@ def find_passages(frames, min_index_separation: int = 3) -> list[Passage]:
     """
     if int(min_index_separation) < 2:
         raise ValueError(f"min_index_separation must be at least 2, got {min_index_separation}")
+    if not (math.isfinite(clearance) and clearance >= 0.0) or int(reach) < 1:
+        raise ValueError(f"clearance must be finite and >= 0 and reach >= 1, got {clearance!r} and {reach!r}")
     sep = int(min_index_separation)
     frames = [_as_points(f, 3, "frame") for f in frames]
     if not frames:
@@ -1002,6 +1037,8 @@ def find_passages(frames, min_index_separation: int = 3) -> list[Passage]:
             r = np.einsum("ij,ij->i", np.cross(w, a), cross) / cn ** 2
         hit = (sin > np.sin(_PASSAGE_MIN_ANGLE)) & (s >= 0.0) & (s <= 1.0) & (r >= 0.0) & (r <= 1.0)
         for h in np.flatnonzero(hit):
+            if clearance > 0.0 and not _clear_sides(frames, k, int(ci[h]), int(cj[h]), clearance, reach):
+                continue
             out.append(Passage(frame=k, i=int(ci[h]), j=int(cj[h]), fraction=float(tau[h]),
                                point=a0[h] + s[h] * a[h]))
     out.sort(key=lambda p: (p.frame, p.i, p.j))

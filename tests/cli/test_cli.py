@@ -182,6 +182,15 @@ def test_fold_with_contact_reports_gaps_that_never_go_negative(tmp_path):
     data = json.loads(res.output)
     assert data["contact"]["min_gap"] is not None and data["contact"]["min_gap"] >= 0.0
     assert data["contact"]["max_pairs"] > 0
+    assert data["extra"]["passes_through_itself"] is False  # the strands touched instead
+
+
+def test_a_fold_that_passes_through_itself_says_so_and_warns(tmp_path):
+    res = CliRunner().invoke(main, ["fold", "--circle", "--no-figures", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    line = next(x for x in res.stdout.splitlines() if "classification" in x)
+    assert "foldable, passing through itself at theta = 2." in line
+    assert "warning: the path passes through itself" in res.stderr and "--contact" in res.stderr
 
 
 @pytest.mark.parametrize("args, message", [

@@ -522,3 +522,15 @@ def test_passages_reject_frames_of_different_sizes():
         shape.find_passages([_crossing_curve(0.1, 100), _crossing_curve(0.1, 120)])
     with pytest.raises(ValueError, match="at least 2"):
         shape.find_passages([_crossing_curve(0.1)], min_index_separation=1)
+
+
+def test_a_clearance_counts_only_strands_that_clearly_swap_sides():
+    # lines 2 z apart: a swing from +0.3 to -0.2 clears 0.1 on both sides, one from
+    # +0.04 to -0.04 (strands lying on each other, drifting through) does not
+    wide = [_crossing_curve(z) for z in (0.3, -0.2)]
+    assert len(shape.find_passages(wide, clearance=0.1)) == 1
+    drift = [_crossing_curve(z) for z in (0.04, 0.01, -0.02, -0.04)]
+    assert len(shape.find_passages(drift)) == 1
+    assert shape.find_passages(drift, clearance=0.1) == []
+    with pytest.raises(ValueError, match="clearance"):
+        shape.find_passages(wide, clearance=-1.0)

@@ -19,7 +19,7 @@ import click
 from ..geometry import SizeConvention, format_range
 from .build import build_specs, given_options, require_applicable, usage_error
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
-from .output import FractionBar, format_summary, prepare_output_folder, write_fold_outputs
+from .output import FractionBar, format_summary, passage_angles, prepare_output_folder, write_fold_outputs
 
 __all__ = ["fold", "range_", "validate"]
 
@@ -84,9 +84,14 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contac
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
     summary = summarize(result)
     notes = _changed_values(result, nodes)
-    if not as_json:  # with --json the notes are in the document
+    if not as_json:  # with --json the notes (and extra.passes_through_itself) are in the document
         for note in notes:
             click.echo(f"note: {note}", err=True)
+        if summary.extra.get("passes_through_itself"):
+            click.echo(f"warning: the path passes through itself at theta = {passage_angles(summary)} rad: this "
+                       "model lets strands cross, a real strip cannot (it slides round or is blocked); "
+                       + ("" if model is Model.DER else "--model der ") + "--contact makes strands touch instead",
+                       err=True)
     extra = {"notes": notes} if notes else {}
     if model is Model.DER and options.contact is not None:
         extra["contact"] = _contact_summary(result)

@@ -160,6 +160,17 @@ def _yes_no(summary, name: str) -> str:
     return "unknown" if value is None else ("yes" if value else "no")
 
 
+def passage_angles(summary) -> str:
+    """The bending angles (rad) where the path passes through itself, "" if nowhere."""
+    places = summary.extra.get("passages") or ()
+    return ", ".join(sorted({f"{p['theta']:.2f}" for p in places}, key=float))
+
+
+def _passages_note(summary) -> str:
+    angles = passage_angles(summary)
+    return f", passing through itself at theta = {angles} rad" if angles else ""
+
+
 def format_summary(summary, *, title: str = "ringfold", model_line: str | None = None,
                    path_line: str | None = None, extra_lines: Sequence[str] = (), out_dir: Path | None = None,
                    files: Sequence[str] = ()) -> str:
@@ -199,7 +210,7 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
         f"{'  (bistable)' if s.bistable else ''}",
         f"  energy barrier    {_value(s, 'energy_barrier', '.4f')}",
         f"  classification    {s.state.value}" + (f" ({s.extra['state_reason']})" if s.extra.get("state_reason")
-                                                   else ""),
+                                                   else "") + _passages_note(s),
         f"  folded shape      {shape}",
         f"  packing ratio     {packing}",
     ]
