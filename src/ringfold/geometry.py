@@ -575,7 +575,7 @@ def _check_layers(layers) -> int:
     integral = isinstance(layers, (int, np.integer)) and not isinstance(layers, bool)
     if not integral or int(layers) not in LAYER_COUNTS:
         raise ValueError(f"layers {short_repr(layers)} is not allowed: a coiled ring is loaded at corner A of each "
-                         f"layer, which is defined for {' and '.join(map(str, LAYER_COUNTS))} layers (SPEC 2); "
+                         f"layer, which is defined for {' and '.join(map(str, LAYER_COUNTS))} layers; "
                          f"allowed: {', '.join(map(str, LAYER_COUNTS))}")
     return int(layers)
 

@@ -134,7 +134,7 @@ def _check_ring(ring: Ring, part: "ModelPart") -> None:
                     and points[0].sense == points[1].sense == -1)
         if not standard:
             raise ValueError(f"{ring.description}: the finite-element deck loads A (s = 0) and B (s = L/2) turning "
-                             "the same way about their own tangents (SPEC 2); custom loading points are not "
+                             "the same way about their own tangents (the source study's loading); custom loading points are not "
                              "supported")
     if part is not ModelPart.FULL and not ring.has_double_mirror_symmetry:
         sides = getattr(ring, "sides", None)

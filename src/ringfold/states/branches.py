@@ -27,7 +27,7 @@ __all__ = ["PATH_STABILITY", "BranchState", "MomentZero", "energy_peak", "path_s
 
 #: What the stability of a state found on a folding branch means.
 PATH_STABILITY = ("the stability index along the folding path (parity of det R_x from the flat start) and "
-                  "dM/dtheta > 0 (the free ring, SPEC 8)")
+                  "dM/dtheta > 0 (a free ring is under moment control)")
 
 
 @dataclass(frozen=True)

@@ -254,7 +254,7 @@ def covered_circle_state(ring: Ring, section: Section = Section(), material: Mat
     z, _ = shifted_curvature_seed(problem, covers - ring.layers)
     if problem.wrap_sign_of(z.reshape(problem.N, 7)[:, 3:]) < 0:
         raise ValueError(f"a {ring.layers}-layer ring cannot reach the {covers}-covered circle (its frames would turn "
-                         f"{'an even' if ring.layers % 2 else 'an odd'} number of times; SPEC 8)")
+                         f"{'an even' if ring.layers % 2 else 'an odd'} number of times: a single-layer ring reaches only odd covers, a double-layer one only even covers)")
     solution = solve_state(problem, problem.pin(z))
     if not solution.converged:
         raise ValueError(f"the {covers}-covered circle did not converge: {solution.message}")

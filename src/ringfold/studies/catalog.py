@@ -98,12 +98,12 @@ def builtin_study(name: str, *, nodes_per_layer: int = DEFAULT_NODES_PER_LAYER) 
         cases = _polygon_cases(sides, DOUBLE_LAYER_CASES[sides], 2, (Model.DER,), section, size)
         notes = (f"double-layer rings: one rod running twice round the {sides}-gon, layers {section.height / MM:g} mm "
                  "apart out of plane at the loading corner; loaded at corner A of both layers, turning in opposite "
-                 "senses (SPEC 2); the symmetric rod model does not apply",)
+                 "senses; the symmetric rod model does not apply",)
     elif name == "eight":
         ring = build_ring(RingFamily.EIGHT)
         cases = (StudyCase("8-shaped ring", ring, both),)
         notes = (f"{ring.description}: two circular lobes joined by concave waists, loaded at the waists "
-                 "(designed to fold into one straight-line loop, SPEC 6)",)
+                 "(designed to fold into one straight-line loop)",)
     else:
         raise StudySpecError(f"unknown study {name!r}; allowed: {', '.join([*BUILTIN_STUDIES, 'all'])}")
     return Study(name, BUILTIN_STUDIES[name], cases, section=section, nodes_per_layer=nodes_per_layer, notes=notes)
