@@ -28,7 +28,7 @@ from .geometry import Ring
 from .results import Configuration, FoldPath, FoldResult, FoldStatus, Loading, Model
 from .rod.options import RodOptions
 from .section import Material, Section
-from .specs import check_validity
+from .specs import check_units, check_validity
 
 __all__ = ["DEFAULT_MAX_SECONDS", "MODELS", "Configuration", "FoldCost", "FoldPath", "FoldResult", "FoldStatus", "Loading",
            "Model", "ModelEntry", "ModelNotApplicable", "ModelOptions", "ProblemTooLarge", "applicable_models",
@@ -308,6 +308,12 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
         When the section is not slender against the ring, or bent tighter than its thickness.
     ProblemTooLarge
         When the estimated time or memory is beyond the limit.
+
+    Warns
+    -----
+    ringfold.specs.SuspiciousUnits
+        When a size or modulus looks like the wrong units (``R0 = 200``: metres, not mm;
+        :func:`ringfold.specs.check_units`); the fold runs.
     TypeError
         When ``options`` are not the model's, or ``continuation`` is given to a model that
         does not take it.
@@ -325,6 +331,7 @@ def fold(ring: Ring, section: Section = Section(), material: Material = Material
     check_applicable(ring, model, options)
     check_validity(ring, section)
     check_cost(ring, model, options, max_seconds)
+    check_units(ring, section, material)
     solve = entry.solve_function()
     if entry.follows_path:
         result = solve(ring, section, material, loading, options, continuation, progress)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import enum
 import math
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -25,7 +26,8 @@ from .ring_file import read_ring_file, ring_from_dict
 from .section import Section
 from .units import MM
 
-__all__ = ["MAX_SECTION_ASPECT", "SLENDERNESS", "OutsideValidity", "RingFamily", "build_ring", "check_validity"]
+__all__ = ["LIKELY_SIZES", "MAX_SECTION_ASPECT", "SLENDERNESS", "OutsideValidity", "RingFamily", "SuspiciousUnits",
+           "build_ring", "check_units", "check_validity", "design_label", "safe_name"]
 
 #: The strip's cross-section over the ring's equivalent radius ``L_ring / (2 pi layers)``:
 #: above this the ring is no longer a slender rod.
@@ -36,8 +38,20 @@ SLENDERNESS = 0.1
 MAX_SECTION_ASPECT = 100.0
 
 
+#: Sizes beyond which a value more likely has the wrong units than describes a ring-origami
+#: specimen (rings of mm to metres, strips of micrometres to centimetres, solids stiffer
+#: than a soft gel): the ring's equivalent radius in m, the section's largest side in m,
+#: the smallest Young's modulus in Pa. Beyond them :func:`check_units` warns (the values
+#: are valid: the models are scale-free, and a real 20 m ring folds like a 20 cm one).
+LIKELY_SIZES = {"ring_radius_m": 10.0, "section_side_m": 0.1, "youngs_modulus_Pa": 1e3}
+
+
 class OutsideValidity(ValueError):
     """Specifications outside the range where the models are valid (the message says which rule)."""
+
+
+class SuspiciousUnits(UserWarning):
+    """A size or modulus that looks like the wrong units (millimetres given as metres, GPa as Pa)."""
 
 
 class RingFamily(enum.Enum):
@@ -69,7 +83,10 @@ def check_validity(ring: Ring, section: Section) -> None:
         raise OutsideValidity(
             f"the section (t = {_length(t)}, h = {_length(h)}) is not slender against the ring: its sides must be at "
             f"most {SLENDERNESS:g} x the ring's equivalent radius L_ring / (2 pi) = {_length(radius)}, i.e. <= "
-            f"{_length(SLENDERNESS * radius)}")
+            f"{_length(SLENDERNESS * radius)} (the rod models describe a slender strip: its cross-section stays "
+            f"undeformed and small against every length along the ring)"
+            + (" - lengths in the Python API are in metres (a 0.5 mm strip is thickness=0.5e-3)"
+               if max(t, h) >= LIKELY_SIZES["section_side_m"] else ""))
     curved = [abs(seg.curvature) for seg in ring.segments if seg.curvature != 0.0]
     if curved:
         r_min = 1.0 / max(curved)
@@ -83,6 +100,30 @@ def check_validity(ring: Ring, section: Section) -> None:
         raise OutsideValidity(
             f"the section's sides t = {_length(t)} and h = {_length(h)} differ by a factor {aspect:.4g}; at most "
             f"{MAX_SECTION_ASPECT:g} is allowed (beyond it the strip is a plate, not a rod)")
+
+
+def check_units(ring: Ring, section: Section, material=None) -> None:
+    """Warn (:class:`SuspiciousUnits`) for values that look like the wrong units.
+
+    The Python API takes metres and pascals; ``PolygonRing(R0=200)`` is a 200 m ring, which
+    folds (the models are scale-free) but is more likely a 200 mm ring typed in
+    millimetres. The thresholds are :data:`LIKELY_SIZES`; nothing is changed or refused.
+    """
+    radius = ring.length / (2.0 * math.pi * ring.layers)
+    limits = LIKELY_SIZES
+    if radius > limits["ring_radius_m"]:
+        warnings.warn(f"the ring's equivalent radius L_ring / (2 pi) is {_length(radius)} (R0 = {ring.R0:g} m), above "
+                      f"{limits['ring_radius_m']:g} m: lengths in the Python API are in metres (the command line "
+                      f"takes mm); did you mean R0 = {ring.R0 * MM:g}?", SuspiciousUnits, stacklevel=3)
+    side = max(section.thickness, section.height)
+    if side > limits["section_side_m"]:
+        warnings.warn(f"the strip's section is {section.thickness:g} m x {section.height:g} m, a side larger than "
+                      f"{limits['section_side_m']:g} m: lengths in the Python API are in metres; did you mean "
+                      f"Section({section.thickness * MM:g}, {section.height * MM:g})?", SuspiciousUnits, stacklevel=3)
+    if material is not None and material.youngs_modulus < limits["youngs_modulus_Pa"]:
+        warnings.warn(f"E = {material.youngs_modulus:g} Pa is softer than {limits['youngs_modulus_Pa']:g} Pa: the "
+                      f"Python API takes Pa (the command line GPa); did you mean "
+                      f"{material.youngs_modulus:g}e9?", SuspiciousUnits, stacklevel=3)
 
 
 def _length(x: float) -> str:
@@ -137,3 +178,38 @@ def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6,
     if isinstance(chain, Mapping):
         return ring_from_dict(chain)
     return read_ring_file(chain)
+
+
+def safe_name(text: str, limit: int = 60) -> str:
+    """``text`` as a short file name: letters, digits and ``+-.`` kept, runs of anything else
+    one ``_``, at most ``limit`` characters (``"ring"`` when nothing is left)."""
+    safe = "".join(ch if ch.isascii() and (ch.isalnum() or ch in "+-.") else "_" for ch in str(text))
+    while "__" in safe:
+        safe = safe.replace("__", "_")
+    safe = safe.strip("_.")[:limit].strip("_.")
+    return safe or "ring"
+
+
+def design_label(ring: Ring) -> str:
+    """A short, file-name-safe label of a ring, for default output folders and exported files.
+
+    ``6-gon_c-1.8`` (polygon; ``_rc0.05`` when ``rc/R0`` is not the source study's 0.025,
+    ``_length`` or ``_circumradius`` for another size convention), ``2-layer_4-gon_c-1``,
+    ``circle``, ``2-layer_circle``, and a chain's own name (``stadium``). The label names the
+    ring only (not the section, material or model): callers add the model and check for a
+    different design in the same place.
+    """
+    if isinstance(ring, (PolygonRing, CoiledPolygonRing)):
+        label = f"{ring.sides}-gon_c{ring.curvature + 0.0:.6g}"  # + 0.0: no "-0"
+        ratio = ring.corner_radius / ring.R0
+        if not math.isclose(ratio, 0.025, rel_tol=1e-9):
+            label += f"_rc{ratio:.4g}"
+        if ring.size is not SizeConvention.SOURCE:
+            label += f"_{ring.size.value}"
+    elif isinstance(ring, CircleRing):
+        label = "circle"
+    else:
+        label = getattr(ring, "name", None) or type(ring).__name__
+    if ring.layers > 1:
+        label = f"{ring.layers}-layer_{label}"
+    return safe_name(label)

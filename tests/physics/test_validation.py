@@ -1,10 +1,11 @@
-"""The validation table: every covered SPEC 6 case against the exact references."""
+"""The validation table: every covered case of the source study against the references, with tolerances."""
 
 import math
+import re
 
 import pytest
 
-from ringfold.studies.validation import ValidationRow, format_table, validation_rows
+from ringfold.studies.validation import TOLERANCES, ValidationRow, format_table, validation_rows, validation_summary
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +49,34 @@ def test_reported_fe_values_are_compared_not_matched(rows):
 
 def test_table_formatting(rows):
     text = format_table(rows)
-    assert text.splitlines()[0].split()[:4] == ["case", "quantity", "computed", "reference"]
-    assert len(text.splitlines()) == len(rows) + 2
+    lines = text.splitlines()
+    assert lines[0].split()[:4] == ["case", "quantity", "ringfold", "reference"]
+    assert "tolerance" in lines[0] and "check" in lines[0]
+    assert max(len(line) for line in lines) <= 100
+    # every row is printed once, with its verdict, and the notes it points to are printed below
+    body = lines[2:2 + len(rows)]
+    assert all(re.search(r"\s(pass|FAIL|info)\s", line + " ") for line in body)
+    assert [line.split()[0] for line in body] == [r.case.split()[0] for r in rows]
+    for k in range(1, 1 + max(int(m) for m in re.findall(r"\[(\d+)\]", text))):
+        assert any(line.startswith(f"[{k}] ") for line in lines), k
     row = ValidationRow("x", "q", 1.5, 2.0, "exact")
     assert row.difference == -0.5 and row.relative_difference == -0.25
     assert math.isnan(ValidationRow("x", "q", "a", "-", "-").relative_difference)
+
+
+def test_every_checked_row_passes_and_the_fe_packing_is_explained(rows):
+    assert validation_summary(rows)["ok"], [r for r in rows if r.check == "fail"]
+    for r in rows:
+        if r.source.startswith("source study") and r.quantity == "packing_ratio":
+            assert r.check == "info" and r.explanation  # shown with the reason it differs
+        elif r.source in ("exact", "source study (3D FE)"):
+            assert r.check == "pass" and r.tolerance.reason
+
+
+def test_a_value_outside_its_tolerance_fails():
+    # just outside and just inside the stated relative tolerance of the folded energy
+    tol = TOLERANCES[("exact", "energy_at_pi")].value
+    assert ValidationRow("x", "energy_at_pi", 10.0 * (1 + 2 * tol), 10.0, "exact").check == "fail"
+    assert ValidationRow("x", "energy_at_pi", 10.0 * (1 + 0.5 * tol), 10.0, "exact").check == "pass"
+    assert ValidationRow("x", "loops", 1, 3, "source study (3D FE)").check == "fail"
+    assert ValidationRow("x", "energy_at_pi", None, 10.0, "exact").check == "fail"  # a missing value is no pass
