@@ -110,8 +110,17 @@ class FoldSummary:
     interior maximum (it rises to the end: there is no snap), ``energy_at_pi`` and the
     folded state's quantities (``loops``, ``packing_ratio``, ``straight_sides``,
     ``self_intersecting``, ``bistable``) when the path did not reach ``theta = pi``,
-    ``energy_barrier`` when no unstable unloaded equilibrium lies on the path,
+    ``saddle_energy`` and the barriers when no unstable unloaded equilibrium lies on the
+    path (and ``barrier_to_unfold`` when the path did not reach ``theta = pi``),
     ``max_residual`` when the model reports no Newton residual. Nothing is a placeholder.
+
+    Energies (``U_bar = U R0 / GJ``): ``saddle_energy`` is the energy of the highest
+    unstable unloaded equilibrium on the path (the state the ring passes when it snaps,
+    not a barrier); the barriers are heights measured from the stable states at the ends
+    of the path, the largest energy on the way minus the state's own:
+    ``barrier_to_fold = saddle_energy - U_bar(0)`` (from the deployed ring, whose energy
+    is 0) and ``barrier_to_unfold = saddle_energy - U_bar(pi)`` (from the folded state
+    back over the same saddle).
     """
 
     description: str
@@ -128,7 +137,9 @@ class FoldSummary:
     theta_end: float | None
     zero_crossings: tuple[float, ...]
     stable_states: tuple[float, ...]
-    energy_barrier: float | None
+    saddle_energy: float | None
+    barrier_to_fold: float | None
+    barrier_to_unfold: float | None
     bistable: bool | None
     state: FoldState
     loops: int | None
@@ -399,8 +410,17 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
                         f"{shape_end.packing_ratio:.3g}: no compact multi-loop state to call foldable")
     else:
         state = FoldState.FOLDABLE
-    barrier = (max(e.energy_bar for e in unstable) if unstable
-               else unsupported(("energy_barrier",), "no unstable unloaded equilibrium lies on the path"))
+    saddle = (max(e.energy_bar for e in unstable) if unstable
+              else unsupported(("saddle_energy", "barrier_to_fold", "barrier_to_unfold"),
+                               "no unstable unloaded equilibrium lies on the path"))
+    barrier_to_fold = saddle - float(p.energy_bar[0]) if saddle is not None else None
+    barrier_to_unfold = None
+    if saddle is not None:
+        if reached_pi and bistable:
+            barrier_to_unfold = saddle - float(p.energy_bar[-1])
+        else:
+            unsupported(("barrier_to_unfold",), where if not reached_pi else
+                        "the folded end of the path is not a stable state (not bistable)")
     admissible = admissible_curvature_range(ring.sides, ring.size) if isinstance(ring, PolygonRing) else None
     residuals = p.residual_norm[np.isfinite(p.residual_norm)] if len(p) else np.zeros(0)
     max_residual = (float(np.max(residuals)) if residuals.size
@@ -426,7 +446,9 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
         theta_end=float(p.theta[-1]) if len(p) else None,
         zero_crossings=tuple(th for th, _ in zero_crossings(result)),
         stable_states=tuple(e.theta for e in stable),
-        energy_barrier=barrier,
+        saddle_energy=saddle,
+        barrier_to_fold=barrier_to_fold,
+        barrier_to_unfold=barrier_to_unfold,
         bistable=bistable,
         state=state,
         loops=shape_end.loops if flat else None,

@@ -57,7 +57,7 @@ def test_a_finite_element_run_stopped_after_one_point_reports_nothing_it_does_no
     s = summarize(_truncated(straight, 1, FoldStatus.SOLVER_STOPPED))
     tally("api", "result")
     assert s.peak_moment is None and s.packing_ratio is None and s.loops is None and s.bistable is None
-    assert s.energy_barrier is None and s.path_points == 1
+    assert s.saddle_energy is None and s.barrier_to_unfold is None and s.path_points == 1
     # JSON: null, with the reasons alongside
     import json
 

@@ -79,7 +79,14 @@ def test_bistable_rings_have_minima_at_0_and_pi(folded, sides, c):
     assert abs(p.energy_bar[0]) < 1e-12  # flat and stress-free (up to round-off)
     assert p.energy_bar[1] > 1e3 * abs(p.energy_bar[0])
     # between the minima lies the barrier, at the downward zero crossing of M
-    assert s.energy_barrier > max(p.energy_bar[0], p.energy_bar[-1])
+    assert s.saddle_energy > max(p.energy_bar[0], p.energy_bar[-1])
+    # SPEC's barrier: the largest energy on the path between the states minus the state's own; the
+    # saddle is Hermite-refined between path points, so it matches the sampled maximum to the step size
+    assert s.saddle_energy == pytest.approx(float(np.max(p.energy_bar)), rel=1e-3)
+    # the barriers are heights over the two stable ends, not the saddle's energy
+    assert s.barrier_to_fold == pytest.approx(s.saddle_energy - p.energy_bar[0], abs=1e-12)
+    assert s.barrier_to_unfold == pytest.approx(s.saddle_energy - p.energy_bar[-1], abs=1e-12)
+    assert 0 < s.barrier_to_unfold < s.barrier_to_fold
 
 
 def test_straight_hexagon_matches_source_study(folded):

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -169,6 +170,9 @@ class CurvatureSearch:
         applies (even ``n``, one layer), the full-ring model otherwise.
     settings
         :class:`~ringfold.sweep.SweepSettings` (size convention, full-ring mesh).
+    progress
+        Called as ``progress(evaluation)`` after every new fold or packing measurement
+        (the searches do not know in advance how many folds they need).
     """
 
     sides: int = 6
@@ -180,6 +184,7 @@ class CurvatureSearch:
     settings: SweepSettings = field(default_factory=SweepSettings)
     evaluations: dict = field(default_factory=dict, repr=False)
     _results: dict = field(default_factory=dict, repr=False)  # folds whose packing is not yet computed
+    progress: Callable[[Evaluation], None] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.model is None:
@@ -215,6 +220,8 @@ class CurvatureSearch:
                 ev = Evaluation(c, "error", 0, math.nan, math.nan, math.nan, time.perf_counter() - t0,
                                 f"{type(exc).__name__}: {exc}")
                 self.evaluations[c] = ev
+                if self.progress is not None:
+                    self.progress(ev)
                 return ev
             reached = result.status.ok and abs(result.path.theta[-1] - math.pi) < 1e-9
             loops = 0
@@ -231,6 +238,8 @@ class CurvatureSearch:
             ratio = float(folded_shape(self._results.pop(c)).packing_ratio)
             ev = replace(ev, packing_ratio=ratio, seconds=ev.seconds + time.perf_counter() - t0)
         self.evaluations[c] = ev
+        if self.progress is not None:
+            self.progress(ev)
         return ev
 
     def _scan(self, lo: float, hi: float, count: int, packing: bool = False) -> list[Evaluation]:
@@ -438,15 +447,16 @@ SOURCE_STRAIGHT_HEXAGON = -1.8
 def inverse_design(sides: int = 6, layers: int = 1, *, model: Model | str | None = None, corner_ratio: float = 0.025,
                    aspect: float = 4.0, nu: float = 0.3, settings: SweepSettings = SweepSettings(),
                    scan: int = 9, start: str = "scan", packing: bool = True, xtol: float = 1e-4,
-                   xatol: float = 1e-3) -> InverseDesign:
+                   xatol: float = 1e-3, progress: Callable[[Evaluation], None] | None = None) -> InverseDesign:
     """Run both searches for one polygon and layer count (see :class:`CurvatureSearch`).
 
     ``reference`` holds, for the single-layer hexagon, the source study's ``c = -1.8``
     with its folded side curvature ratio from the model (is it within the straight-sides
-    criterion?) and its distance from the model's straight-line curvature.
+    criterion?) and its distance from the model's straight-line curvature. ``progress``: see
+    :class:`CurvatureSearch`.
     """
     t0 = time.perf_counter()
-    search = CurvatureSearch(sides, layers, corner_ratio, aspect, nu, model, settings)
+    search = CurvatureSearch(sides, layers, corner_ratio, aspect, nu, model, settings, progress=progress)
     straight = search.straight_line(scan=scan, start=start, xtol=xtol)
     best = search.min_packing(scan=scan, xatol=xatol) if packing else None
     L0 = ring_length_bar(sides, 0.0, layers, corner_ratio, settings.size)

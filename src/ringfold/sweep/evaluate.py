@@ -119,7 +119,7 @@ def _full_summary(result) -> dict:
 
 _SUMMARY_KEYS = ("status", "stop_reason", "message", "wall_seconds", "peak_moment", "theta_at_peak", "energy_at_pi",
                  "energy_at_pi_force_free", "moment_at_end", "theta_end", "zero_crossings", "stable_states",
-                 "energy_barrier", "bistable", "state", "loops", "packing_ratio", "straight_sides",
+                 "saddle_energy", "barrier_to_fold", "barrier_to_unfold", "bistable", "state", "loops", "packing_ratio", "straight_sides",
                  "self_intersecting", "path_points", "max_residual", "max_frame_error", "alpha", "beta")
 
 

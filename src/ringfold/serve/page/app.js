@@ -420,8 +420,11 @@
     box.appendChild(item("loops", s.loops === null ? "—" : String(s.loops), "", why.loops, "loops", s.loops));
     box.appendChild(item("straight sides · self-contact", yesNo(s.straight_sides) + " · " + yesNo(s.self_intersecting),
       "", why.straight_sides || why.self_intersecting, "straight_sides", s.straight_sides));
-    box.appendChild(item("energy barrier Ū", fmt(s.energy_barrier, 5), "", why.energy_barrier, "energy_barrier",
-      s.energy_barrier));
+    box.appendChild(item("saddle energy Ū", fmt(s.saddle_energy, 5), "", why.saddle_energy, "saddle_energy",
+      s.saddle_energy));
+    box.appendChild(item("barrier to fold · to unfold ΔŪ", fmt(s.barrier_to_fold, 5) + " · " +
+      fmt(s.barrier_to_unfold, 5), "", why.barrier_to_fold || why.barrier_to_unfold, "barrier_to_unfold",
+      s.barrier_to_unfold));
     var status = s.status === "completed" ? "completed" : "failed: " + s.stop_reason;
     box.appendChild(item("path", status + " · " + s.path_points + " points", s.status === "completed" ? "" : "failed",
       s.status === "completed" ? "" : s.message, "status", s.status));
