@@ -27,12 +27,94 @@ import numpy as np
 
 from ._version import __version__
 from .files import atomic_path, write_text_atomic
+from .provenance import netcdf_attributes, result_provenance
 from .results import FoldResult
 
-__all__ = ["NETCDF_ENGINE", "to_dataset", "write_netcdf", "write_vtk", "write_vtk_configuration"]
+__all__ = ["CF_ATTRIBUTES", "NETCDF_ENGINE", "cf_attributes", "to_dataset", "write_netcdf", "write_vtk",
+           "write_vtk_configuration"]
 
 #: xarray engine used for NetCDF files (NetCDF4/HDF5 through h5py, no C netCDF library).
 NETCDF_ENGINE = "h5netcdf"
+
+#: CF ``units`` and ``long_name`` of every quantity ringfold writes to NetCDF (a fold's path
+#: columns here, a sweep store's summary quantities in :mod:`ringfold.sweep.store`): one
+#: table, so the same name has the same units and meaning in every file. ``"1"``:
+#: dimensionless; ``None``: no units (text).
+CF_ATTRIBUTES: dict[str, tuple[str | None, str]] = {
+    "theta": ("rad", "bending angle"),
+    "s": ("m", "arc length from loading corner A"),
+    "centreline": ("m", "centreline position"),
+    "frames": ("1", "material frame, rows e1 e2 e3"),
+    "curvature_bar": ("1", "curvatures (k1, k2, k3) R0 in the material frame"),
+    "node_segment": ("1", "index of the ring piece each node lies on"),
+    "component": (None, "global axis E1, E2, E3"),
+    "axis": (None, "material frame axis e1, e2, e3"),
+    "moment_bar": ("1", "twisting moment at a loading point, M R0 / GJ"),
+    "energy_bar": ("1", "strain energy of the whole ring, U R0 / GJ"),
+    "arclength": ("1", "path arclength of the continuation"),
+    "dtheta_ds": ("1", "derivative of theta along the continuation path"),
+    "dmoment_ds": ("1", "derivative of moment_bar along the continuation path"),
+    "denergy_ds": ("1", "derivative of energy_bar along the continuation path"),
+    "stability_parity": ("1", "stability index parity against the flat start (0: stable under angle control)"),
+    "residual_norm": ("1", "Newton residual norm at the path point"),
+    "frame_error": ("1", "largest deviation of the material frames from orthonormality"),
+    "iterations": ("1", "Newton iterations of the path point"),
+    "lowest_eigenvalue": ("1", "smallest eigenvalue of the constrained Hessian"),
+    "status": (None, "outcome: completed, failed, invalid or error"),
+    "stop_reason": (None, "why the path ended"),
+    "message": (None, "why the path ended, or why the design failed"),
+    "state": (None, "classification: foldable, inverts, unfoldable or unknown"),
+    "peak_moment": ("1", "moment_bar at the snapping point (first interior maximum)"),
+    "theta_at_peak": ("rad", "bending angle at the snapping point"),
+    "energy_at_pi": ("1", "energy_bar at theta = pi"),
+    "energy_at_pi_force_free": ("1", "energy_bar of the force-free folded state, 8 pi^2 alpha R0 / L_ring"),
+    "saddle_energy": ("1", "energy_bar of the highest unstable unloaded equilibrium on the path"),
+    "barrier_to_fold": ("1", "energy barrier height from the deployed ring, saddle_energy - energy_bar(0)"),
+    "barrier_to_unfold": ("1", "energy barrier height from the folded state, saddle_energy - energy_bar(pi)"),
+    "moment_at_end": ("1", "moment_bar at the end of the path"),
+    "theta_end": ("rad", "bending angle at the end of the path"),
+    "bistable": ("1", "two stable unloaded states along the path (flag)"),
+    "loops": ("1", "loops of the folded shape, |turning number|"),
+    "packing_ratio": ("1", "filled area of the folded shape over the deployed area"),
+    "straight_sides": ("1", "folded sides straight: curvature below 10 % of 4 pi / L_ring (flag)"),
+    "self_intersecting": ("1", "the folded strip passes through itself (flag)"),
+    "side_curvature_ratio": ("1", "largest folded side curvature |k1| over 4 pi / L_ring"),
+    "side_curvature_bar": ("1", "signed mean folded side curvature, k1 R0"),
+    "side_curvature_spread": ("1", "spread (max - min) of the folded side curvature k1 R0"),
+    "force_free_side_curvature_bar": ("1", "side curvature k1 R0 of the force-free folded state, c + 4 pi R0 / L_ring"),
+    "ring_length_bar": ("1", "ring length over R0, L_ring / R0"),
+    "turning_number": ("1", "turning number of the folded outline"),
+    "planarity": ("1", "RMS out-of-plane distance over RMS radius of the folded shape"),
+    "path_points": ("1", "accepted continuation points"),
+    "max_residual": ("1", "largest Newton residual along the path"),
+    "max_frame_error": ("1", "largest frame orthonormality error along the path"),
+    "alpha": ("1", "stiffness ratio EI1 / GJ"),
+    "beta": ("1", "stiffness ratio EI2 / GJ"),
+    "wall_seconds": ("s", "wall time of the fold"),
+    "summary_seconds": ("s", "wall time of the summary"),
+    "zero_crossings": ("rad", "bending angles where the moment crosses zero"),
+    "stable_states": ("rad", "bending angles of the stable unloaded states"),
+    "ok": ("1", "the fold reached theta_end (flag)"),
+    "design": ("1", "design index"),
+    "key": (None, "design key: a hash of the design's specifications"),
+    "sides": ("1", "number of sides n of the polygon"),
+    "layers": ("1", "layers of the ring"),
+    "curvature": ("1", "normalized side curvature c = R0 / Rn"),
+    "curvature_fraction": ("1", "side curvature as a fraction of the admissible range"),
+    "corner_ratio": ("1", "corner radius over size, rc / R0"),
+    "aspect": ("1", "section aspect ratio h / t"),
+    "nu": ("1", "Poisson's ratio"),
+    "model": (None, "mechanical model: rod, der or fe"),
+}
+
+
+def cf_attributes(name: str) -> dict:
+    """``{"units": ..., "long_name": ...}`` of a quantity (:data:`CF_ATTRIBUTES`; no ``units``
+    for text); a name missing from the table is a :class:`KeyError`, so no file gets a
+    variable without them."""
+    units, long_name = CF_ATTRIBUTES[name]
+    return {"long_name": long_name} if units is None else {"units": units, "long_name": long_name}
+
 
 _PATH_COLUMNS = ("moment_bar", "energy_bar", "dtheta_ds", "dmoment_ds", "denergy_ds", "arclength",
                  "stability_parity", "residual_norm", "frame_error", "iterations")
@@ -69,11 +151,13 @@ def _attrs(result: FoldResult) -> dict:
         "frames": "rows e1 (along the height h), e2 (along the thickness t), e3 (tangent), global components",
         "Conventions": "CF-1.10",
     }
+    attrs.update(netcdf_attributes(result_provenance(result)))
     return attrs
 
 
-def to_dataset(result: FoldResult):
-    """The fold as an :class:`xarray.Dataset`.
+def to_dataset(result: FoldResult, indices: Sequence[int] | None = None):
+    """The fold as an :class:`xarray.Dataset` (``indices``: only these path points, e.g.
+    :func:`ringfold.analysis.frame_indices`; default every path point).
 
     Dimensions: ``point`` (path point), ``node`` (configuration node), ``component``
     (global axes ``E1, E2, E3``), ``axis`` (frame rows ``e1, e2, e3``). Coordinates:
@@ -89,38 +173,38 @@ def to_dataset(result: FoldResult):
     p = result.path
     data = {
         "centreline": (("point", "node", "component"), np.asarray(result.points, dtype=float),
-                       {"units": "m", "long_name": "centreline position"}),
+                       cf_attributes("centreline")),
         "frames": (("point", "node", "axis", "component"), np.asarray(result.frames, dtype=float),
-                   {"units": "1", "long_name": "material frame, rows e1 e2 e3"}),
+                   cf_attributes("frames")),
         "curvature_bar": (("point", "node", "axis"), np.asarray(result.curvature_bar, dtype=float),
-                          {"units": "1", "long_name": "curvatures (k1, k2, k3) R0 in the material frame"}),
-        "node_segment": (("node",), np.asarray(result.node_segment, dtype=np.int64),
-                         {"long_name": "index of the ring piece each node lies on"}),
+                          cf_attributes("curvature_bar")),
+        "node_segment": (("node",), np.asarray(result.node_segment, dtype=np.int64), cf_attributes("node_segment")),
     }
-    units = {"moment_bar": ("1", "twisting moment at a loading point, M R0 / GJ"),
-             "energy_bar": ("1", "strain energy of the whole ring, U R0 / GJ"),
-             "arclength": ("1", "path arclength of the continuation")}
     for name in _PATH_COLUMNS:
-        values = np.asarray(getattr(p, name))
-        unit, long_name = units.get(name, ("1", name.replace("_", " ")))
-        data[name] = (("point",), values, {"units": unit, "long_name": long_name})
+        data[name] = (("point",), np.asarray(getattr(p, name)), cf_attributes(name))
     if p.lowest_eigenvalue is not None:
         data["lowest_eigenvalue"] = (("point",), np.asarray(p.lowest_eigenvalue, dtype=float),
-                                     {"units": "1", "long_name": "smallest eigenvalue of the constrained Hessian"})
+                                     cf_attributes("lowest_eigenvalue"))
     coords = {
-        "theta": (("point",), np.asarray(p.theta, dtype=float), {"units": "rad", "long_name": "bending angle"}),
-        "s": (("node",), np.asarray(result.node_s, dtype=float),
-              {"units": "m", "long_name": "arc length from loading corner A"}),
-        "component": ("component", ["E1", "E2", "E3"]),
-        "axis": ("axis", ["e1", "e2", "e3"]),
+        "theta": (("point",), np.asarray(p.theta, dtype=float), cf_attributes("theta")),
+        "s": (("node",), np.asarray(result.node_s, dtype=float), cf_attributes("s")),
+        "component": ("component", ["E1", "E2", "E3"], cf_attributes("component")),
+        "axis": ("axis", ["e1", "e2", "e3"], cf_attributes("axis")),
     }
-    return xr.Dataset(data, coords=coords, attrs=_attrs(result))
+    ds = xr.Dataset(data, coords=coords, attrs=_attrs(result))
+    if indices is not None:
+        chosen = [range(len(p))[i] for i in indices]
+        ds = ds.isel(point=chosen)
+        ds.attrs["path_points_total"] = len(p)
+        ds.attrs["frames"] = (f"{len(chosen)} of the path's {len(p)} points, evenly in path arclength (every path column at "
+                              "those points only)")
+    return ds
 
 
-def write_netcdf(result: FoldResult, path: str | Path) -> Path:
+def write_netcdf(result: FoldResult, path: str | Path, indices: Sequence[int] | None = None) -> Path:
     """Write :func:`to_dataset` to a NetCDF4 file (engine :data:`NETCDF_ENGINE`)."""
     path = Path(path)
-    ds = to_dataset(result)
+    ds = to_dataset(result, indices)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine=NETCDF_ENGINE, invalid_netcdf=False)
     ds.close()

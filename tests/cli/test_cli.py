@@ -187,9 +187,37 @@ def test_fold_with_contact_reports_gaps_that_never_go_negative(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--contact"], "--model der"),
     (["--model", "der", "--contact-width", "0.3"], "add --contact"),
-    (["--model", "der", "--contact", "--contact-width", "3"], "barrier_width"),
-    (["--model", "der", "--contact", "--contact-force", "-1"], "force_scale"),
+    (["--model", "der", "--contact", "--contact-width", "3"], "--contact-width 3.0 is outside (0, 2]"),
+    (["--model", "der", "--contact", "--contact-force", "-1"], "--contact-force must be positive"),
 ])
 def test_contact_options_are_checked(args, message, tmp_path):
     res = CliRunner().invoke(main, ["fold", "--polygon", "6", "--out", str(tmp_path)] + args)
     assert res.exit_code == 2 and message in res.output, res.output
+    # the message names the option the user typed, not the Python field behind it
+    assert "ContactOptions" not in res.output and "barrier_width" not in res.output
+
+
+def test_validate_is_a_check_that_passes_and_fails(monkeypatch):
+    res = run(["validate"])
+    assert res.exit_code == 0, res.output
+    assert max(len(line) for line in res.output.splitlines()) <= 100
+    assert " 0 failed" in res.output
+    doc = json.loads(run(["validate", "--json"]).output)
+    assert doc["summary"]["ok"] and doc["summary"]["fail"] == 0 and doc["summary"]["pass"] > 20
+    assert all(r["check"] in ("pass", "info") for r in doc["rows"])
+    assert doc["provenance"]["command_line"] == "ringfold validate --json"
+    # a wrong folded energy (1 % high: far outside the stated 1e-4) must fail the check, exit 1
+    import dataclasses
+
+    import ringfold.studies.validation as validation
+
+    real = validation.summarize
+
+    def wrong(result):
+        s = real(result)
+        return dataclasses.replace(s, energy_at_pi=None if s.energy_at_pi is None else 1.01 * s.energy_at_pi)
+
+    monkeypatch.setattr(validation, "summarize", wrong)
+    res = run(["validate"])
+    assert res.exit_code == 1 and "FAIL" in res.output
+    assert json.loads(run(["validate", "--json"]).output)["summary"]["ok"] is False

@@ -86,7 +86,7 @@ CLI_CASES = [
     ("plate aspect", ["fold", "--thickness", "0.01"], 2, "plate"),
     ("nan curvature", ["fold", "--curvature", "nan"], 2, "curvature"),
     ("inf modulus", ["fold", "--E", "inf"], 2, "--E"),
-    ("nan Poisson ratio", ["fold", "--nu", "nan"], 2, "poisson_ratio"),
+    ("nan Poisson ratio", ["fold", "--nu", "nan"], 2, "--nu nan"),
     ("three layers", ["fold", "--layers", "3", "--model", "der"], 2, "--layers"),
     ("1000-gon rod", ["fold", "--polygon", "1000"], 2, "would take about"),
     ("20000 nodes", ["fold", "--model", "der", "--nodes", "20000"], 2, "would take about"),

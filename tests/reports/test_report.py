@@ -277,3 +277,17 @@ def test_report_states_the_options_and_version_stored_in_the_results(run):
     line = next(line for line in report.provenance_lines(changed) if line.startswith("rod model"))
     assert "max_step_length=0.025" in line and "max_step_length=0.05," in line
     assert "ringfold 0.0.1" in line
+
+
+def test_report_and_summaries_carry_the_provenance(written, run):
+    page = written.html.read_text(encoding="utf-8")
+    block = re.search(r'<ul id="provenance">(.*?)</ul>', page, re.S).group(1)
+    from ringfold import __version__
+
+    assert f"ringfold {__version__}" in block and re.search(r"<time>\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ</time>", block)
+    assert "thickness" in block and "Python API" in block  # written from Python here: no command line
+    for s in json.loads(written.summaries.read_text()):
+        inputs = s["provenance"]["inputs"]
+        case = next(c for c in run.study.cases if c.label == s["case"])
+        assert inputs["ring"] == case.ring.description and inputs["model"] == s["model_used"]
+        assert inputs["thickness_m"] == pytest.approx(run.study.section.thickness)

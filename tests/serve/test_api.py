@@ -64,7 +64,7 @@ def test_a_fold_request_returns_the_numbers_of_ringfold_fold(client, tmp_path):
     curves = fold_via_api(client, DESIGN)
     analysis = client.get(f"/api/results/{curves['key']}/analysis").json()
     expected_summary, expected_curves = cli_fold(DESIGN, tmp_path)
-    assert_same(without(analysis["summary"], "wall_seconds"), without(expected_summary, "wall_seconds"))
+    assert_same(without(analysis["summary"], "wall_seconds"), without(expected_summary, "wall_seconds", "provenance"))
     for name, values in expected_curves.items():
         np.testing.assert_allclose(curves["curves"][name], values, rtol=CSV_RTOL, atol=1e-12)
     assert curves["description"] == expected_summary["description"]
@@ -283,7 +283,11 @@ def test_downloads_are_the_files_of_ringfold_fold_made_in_memory(client):
         assert response.status_code == 200, (name, response.text)
         assert response.headers["content-disposition"] == f'attachment; filename="ringfold-rod-{key[:8]}-{name}"'
         files[name] = response.content
-    assert json.loads(files["summary.json"]) == analysis["summary"]
+    downloaded = json.loads(files["summary.json"])
+    assert without(downloaded, "provenance") == analysis["summary"]
+    # the file says what made it: the design's inputs and the designer, from the Python API (no command line)
+    assert downloaded["provenance"]["inputs"]["ring"] == result.ring.description
+    assert downloaded["provenance"]["written_by"].startswith("ringfold serve")
     assert files["curves.csv"].decode() == curves_csv(result)
     with xr.open_dataset(io.BytesIO(files["fold.nc"]), engine="h5netcdf") as ds:
         np.testing.assert_array_equal(ds["theta"].values, result.path.theta)

@@ -126,7 +126,7 @@ def test_the_curvature_slider_refolds_to_the_numbers_of_ringfold_fold(server, br
     assert shown["packing_shown"] == shown["summary"]["packing_ratio"]
     # ... which is what ringfold fold computes for that design
     expected_summary, expected_curves = cli_fold(design, tmp_path)
-    assert_same(without(shown["summary"], "wall_seconds"), without(expected_summary, "wall_seconds"))
+    assert_same(without(shown["summary"], "wall_seconds"), without(expected_summary, "wall_seconds", "provenance"))
     for name, values in expected_curves.items():
         np.testing.assert_allclose(curves[name], values, rtol=CSV_RTOL, atol=1e-12)
     specs = fold_specs(Design(**design))

@@ -28,7 +28,21 @@ from .sweep import design_map, inverse, sweep
 __all__ = ["main"]
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
+class _Ringfold(click.Group):
+    """The command group; it records the command line for the outputs' provenance."""
+
+    def parse_args(self, ctx, args):
+        ctx.meta["ringfold.argv"] = ["ringfold", *args]
+        return super().parse_args(ctx, args)
+
+    def invoke(self, ctx):
+        from ..provenance import recording_command
+
+        with recording_command(ctx.meta.get("ringfold.argv", ["ringfold"])):
+            return super().invoke(ctx)
+
+
+@click.group(cls=_Ringfold, context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
 @click.version_option(package_name="ringfold")
 def main() -> None:
     """Snap-folding of elastic rings (ring origami)."""

@@ -45,9 +45,26 @@ _FAMILY_FLAG = {"ring_file": "--ring-file (the file gives the ring's pieces and 
                 "eight": "--eight (the 8-shaped ring has its own shape)", "circle": "--circle"}
 
 
-def usage_error(exc: Exception) -> click.UsageError:
-    """A :class:`click.UsageError` with the message of a specification error."""
-    return click.UsageError(str(exc))
+#: The Python names in the specifications' messages and the command-line options the user
+#: typed for them (the messages come from the API, which knows no options).
+CLI_NAMES = (
+    ("youngs_modulus (E)", "--E"), ("poisson_ratio (nu)", "--nu"), ("thickness (t)", "--thickness"),
+    ("height (h)", "--height"), ("corner_radius", "--corner-radius"), ("DEROptions.nodes", "--nodes"),
+    ("DEROptions.perturbation", "--perturbation"), ("ContactOptions.barrier_width", "--contact-width"),
+    ("ContactOptions.force_scale", "--contact-force"), ("curvature", "--curvature"),
+)
+
+
+def usage_error(exc: Exception, names=CLI_NAMES) -> click.UsageError:
+    """A :class:`click.UsageError` with the message of a specification error, the Python
+    names in it replaced by the command-line options (``poisson_ratio (nu)`` -> ``--nu``)."""
+    message = str(exc)
+    for python_name, option in names:
+        if message.startswith(python_name + " "):
+            message = option + message[len(python_name):]
+        if any(ch in python_name for ch in "_.("):  # plain words ("curvature") also occur in prose
+            message = message.replace(f" {python_name} ", f" {option} ")
+    return click.UsageError(message)
 
 
 @dataclass(frozen=True)
@@ -107,8 +124,6 @@ def build_specs(values: RingValues, given: frozenset[str] | None = None):
         for name, flag in _NOT_FOR[chosen]:
             if name in given:
                 raise click.UsageError(f"{flag} does not apply with {_FAMILY_FLAG[chosen]}: drop it")
-    if values.circle and values.layers > 1:
-        raise click.UsageError("--circle with --layers > 1: use --polygon with --layers for coiled rings")
     if values.ring_file is not None:
         family = RingFamily.CHAIN
     elif values.eight:

@@ -19,7 +19,8 @@ import click
 from ..units import MM
 from .build import build_specs, usage_error
 from .options import OUTPUT_FILE, OUTPUT_FOLDER, pop_ring_values, ring_section_material_options
-from .output import FractionBar, format_summary, prepare_output_file, prepare_output_folder, write_fold_outputs
+from .output import (FractionBar, choose_output_folder, format_summary, prepare_output_file, prepare_output_folder,
+                     write_fold_outputs)
 
 __all__ = ["compare", "fe"]
 
@@ -179,8 +180,9 @@ def _fe_summary_lines(result) -> dict:
 @fe.command("run")
 @ring_section_material_options
 @_fe_options
-@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-fe"),
-              help="Folder for curves.csv, summary.json, the figures and ccx's files (in ccx/).")
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for curves.csv, summary.json, the figures and ccx's files (in ccx/) [default: "
+                   "ringfold-out/<ring>-fe/; a default folder never replaces another design's files].")
 @click.option("--timeout", type=float, default=None, help="Stop ccx after this many seconds (path kept).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures.")
@@ -197,7 +199,15 @@ def run(out_dir, timeout, as_json, no_figures, quiet, element_size, corner_eleme
     _check_mesh(ring, options)
     exe = _find_ccx(ccx_path)
     _check_timeout(timeout)
+    from ..provenance import fold_inputs, result_provenance
+    from ..results import Model
+    from ..specs import design_label
+
+    out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-fe",
+                                             fold_inputs(ring, section, material, Model.FE))
     prepare_output_folder(out_dir)
+    if replaced and not as_json:
+        click.echo(f"note: {replaced}", err=True)
     from ..analysis import summarize
     from ..io import summary_to_json
 
@@ -206,6 +216,7 @@ def run(out_dir, timeout, as_json, no_figures, quiet, element_size, corner_eleme
     result = _run_fe(ring, section, material, options, exe, out_dir / "ccx", timeout, show)
     summary = summarize(result)
     extra = _fe_extra(result)
+    extra["provenance"] = result_provenance(result)
     files = write_fold_outputs(result, summary, out_dir, figures=not no_figures, **extra)
     if as_json:
         click.echo(summary_to_json(summary, **extra))
@@ -221,8 +232,9 @@ def run(out_dir, timeout, as_json, no_figures, quiet, element_size, corner_eleme
 @click.command()
 @ring_section_material_options
 @_fe_options
-@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-compare"),
-              help="Folder for comparison.json, comparison.png and ccx's files.")
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for comparison.json, comparison.png and ccx's files [default: "
+                   "ringfold-out/<ring>-compare/; a default folder never replaces another design's files].")
 @click.option("--no-fe", is_flag=True, help="Compare the rod and full-ring models only (no ccx run).")
 @click.option("--timeout", type=float, default=None, help="Stop ccx after this many seconds (path kept).")
 @click.option("--json", "as_json", is_flag=True, help="Print the comparison as JSON on stdout (nothing else).")
@@ -239,7 +251,15 @@ def compare(out_dir, no_fe, timeout, as_json, quiet, element_size, corner_elemen
     _check_mesh(ring, options)
     exe = None if no_fe else _find_ccx(ccx_path)
     _check_timeout(timeout)
+    from ..provenance import fold_inputs, provenance
+    from ..specs import design_label
+
+    inputs = fold_inputs(ring, section, material, "compare")
+    inputs["fe_options"] = None if no_fe else options
+    out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-compare", inputs)
     prepare_output_folder(out_dir)
+    if replaced and not as_json:
+        click.echo(f"note: {replaced}", err=True)
     from ..compare import compare as compare_results
     from ..compare import format_comparison
     from ..fold import ModelNotApplicable
@@ -253,11 +273,13 @@ def compare(out_dir, no_fe, timeout, as_json, quiet, element_size, corner_elemen
     show = not quiet and not as_json
     results, notes = {}, []
     try:
-        results["rod"] = fold_ring(ring, section, material, model=Model.ROD)
+        with FractionBar(show, "rod model    theta 0 -> pi") as bar:
+            results["rod"] = fold_ring(ring, section, material, model=Model.ROD, progress=bar)
     except ModelNotApplicable as exc:
         raise click.UsageError(f"the rod model cannot fold this ring: {exc.reason}") from None
     try:
-        results["der"] = fold_ring(ring, section, material, model=Model.DER)
+        with FractionBar(show, "full ring    theta 0 -> pi", eta=True) as bar:
+            results["der"] = fold_ring(ring, section, material, model=Model.DER, progress=bar)
     except (ValueError, NotImplementedError) as exc:
         notes.append(f"full-ring model skipped: {exc}")
     if not no_fe:
@@ -267,7 +289,9 @@ def compare(out_dir, no_fe, timeout, as_json, quiet, element_size, corner_elemen
     table = compare_results(results, reference="rod", notes=tuple(notes))
     fig = plot_comparison(results)
     save_figure(fig, out_dir / "comparison.png")
-    document = json.dumps(json_ready(table.to_dict()), indent=2)
+    block = provenance(inputs, computed_by={name: f"ringfold {r.version}" for name, r in results.items()},
+                       model_options={name: r.options for name, r in results.items()})
+    document = json.dumps(json_ready({**table.to_dict(), "provenance": block}), indent=2)
     write_text_atomic(out_dir / "comparison.json", document + "\n")
     if as_json:
         click.echo(document)

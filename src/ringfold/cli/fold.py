@@ -10,31 +10,42 @@ writing what it has.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
-from pathlib import Path
 
 import click
 
 from ..geometry import SizeConvention, format_range
-from .build import build_specs, given_options, require_applicable, usage_error
+from .build import CLI_NAMES, build_specs, given_options, require_applicable, usage_error
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
-from .output import FractionBar, format_summary, prepare_output_folder, write_fold_outputs
+from .output import FractionBar, choose_output_folder, format_summary, prepare_output_folder, write_fold_outputs
 
-__all__ = ["fold", "range_", "validate"]
+__all__ = ["REFINE_RANGE", "fold", "range_", "validate"]
+
+#: Allowed values of ``--refine`` (coarser than a quarter of the default resolves no corner;
+#: finer than 16 times costs hours).
+REFINE_RANGE = (0.25, 16.0)
 
 
 @click.command()
 @ring_family_options
-@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-out"),
-              help="Folder for curves.csv, summary.json and the figures.")
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for curves.csv, summary.json and the figures [default: ringfold-out/<ring>-<model>/, "
+                   "e.g. ringfold-out/6-gon_c-1.8-rod/; a default folder never replaces another design's files].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures (faster).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
 @click.option("--model", type=click.Choice(["rod", "der", "fe"]), default="rod",
               help="rod: symmetric quarter-ring Kirchhoff rod; der: full-ring discrete rod (no symmetry assumed); "
                    "fe: CalculiX beam elements (needs ccx; minutes).")
-@click.option("--nodes", type=int, default=None, help="Nodes of the full-ring model (default 240 per layer).")
+@click.option("--nodes", type=int, default=None,
+              help="Target nodes of the whole full-ring mesh (default 240 per layer). The corners' resolution (at "
+                   "most 0.15 rad of natural turning per edge) does not change with it: --refine refines both.")
+@click.option("--refine", type=float, default=None,
+              help="Accuracy knob of the rod and full-ring models: K times finer everywhere (full ring: K times the "
+                   "nodes and K times finer corners; rod: K times shorter integration steps). K in [0.25, 16]; "
+                   "halve the error of a full-ring fold (second order) with K = 1.41.")
 @click.option("--perturbation", type=float, default=0.0,
               help="Symmetry-breaking curvature imperfection of the full-ring model, in 1/R0.")
 @click.option("--contact", is_flag=True,
@@ -44,8 +55,8 @@ __all__ = ["fold", "range_", "validate"]
               help="Barrier range of the contact as a fraction of the contact distance, in (0, 2] (default 0.5).")
 @click.option("--contact-force", type=float, default=None,
               help="Force scale of the contact barrier in GJ/R0^2 (default 1).")
-def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contact, contact_width, contact_force,
-         **ring_options):
+def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation, contact, contact_width,
+         contact_force, **ring_options):
     """Fold one ring from theta = 0 to pi and summarize it.
 
     Example: ringfold fold --polygon 6 --curvature -1.8
@@ -58,6 +69,12 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contac
 
     model = Model(model)
     options = None
+    if refine is not None and not (math.isfinite(refine) and REFINE_RANGE[0] <= refine <= REFINE_RANGE[1]):
+        raise click.UsageError(f"--refine {refine:g} is not allowed: it must be a number in "
+                               f"[{REFINE_RANGE[0]:g}, {REFINE_RANGE[1]:g}]")
+    if refine is not None and model is Model.FE:
+        raise click.UsageError("--refine applies to the rod and full-ring models; for --model fe refine the mesh "
+                               "with ringfold fe run --element-size and --corner-elements")
     if (contact_width is not None or contact_force is not None) and not contact:
         raise click.UsageError("--contact-width and --contact-force set up the contact: add --contact")
     if model is Model.DER:
@@ -69,12 +86,25 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contac
                 contact_options = ContactOptions(**{k: v for k, v in (("barrier_width", contact_width),
                                                                       ("force_scale", contact_force)) if v is not None})
             options = DEROptions(nodes=nodes, perturbation=perturbation, contact=contact_options)
+            if refine is not None:
+                options = options.refined(refine, ring)
         except ValueError as exc:
-            raise usage_error(exc) from None
+            raise usage_error(exc, CLI_NAMES) from None
     elif nodes is not None or perturbation or contact:
         raise click.UsageError("--nodes, --perturbation and --contact apply to the full-ring model: add --model der")
+    elif refine is not None:
+        from ..rod import RodOptions
+
+        base = RodOptions()
+        options = RodOptions(max_step_length=base.max_step_length / refine,
+                             max_step_turning=base.max_step_turning / refine)
     require_applicable(ring, model, options)
     _check_fold(ring, section, model, options)
+    from ..provenance import fold_inputs, result_provenance
+    from ..specs import design_label
+
+    out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-{model.value}",
+                                             fold_inputs(ring, section, material, model))
     prepare_output_folder(out_dir)
     show_progress = not quiet and not as_json
     if show_progress:
@@ -83,11 +113,12 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, perturbation, contac
     with FractionBar(show_progress) as bar:
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
     summary = summarize(result)
-    notes = _changed_values(result, nodes)
+    notes = _changed_values(result, nodes) + ([replaced] if replaced else [])
     if not as_json:  # with --json the notes are in the document
         for note in notes:
             click.echo(f"note: {note}", err=True)
     extra = {"notes": notes} if notes else {}
+    extra["provenance"] = result_provenance(result)
     if model is Model.DER and options.contact is not None:
         extra["contact"] = _contact_summary(result)
     files = write_fold_outputs(result, summary, out_dir, figures=not no_figures and len(result.path) > 0, **extra)
@@ -158,8 +189,29 @@ def range_(sides, size):
 
 @click.command()
 @click.option("--size", type=click.Choice([s.value for s in SizeConvention]), default="source")
-def validate(size):
-    """Run the source study's single-layer cases and print computed against reference values."""
-    from ..studies.validation import format_table, validation_rows
+@click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON on stdout (nothing else).")
+def validate(size, as_json):
+    """Check the source study's single-layer cases against the reference values.
 
-    click.echo(format_table(validation_rows(SizeConvention(size))))
+    Exact references (the circle's three-covered state, the force-free folded energy
+    8 pi^2 alpha R0 / L_ring, zero moment at pi) are checked within tolerances a little
+    above the rod model's discretization error; the source study's 3D finite-element
+    shapes by their loops and straight sides; its packing ratios are shown with the
+    reason they differ. Exits with status 1 when a check fails.
+    """
+    import json
+
+    from ..io import json_ready
+    from ..provenance import provenance
+    from ..studies.validation import format_table, validation_rows, validation_summary
+
+    rows = validation_rows(SizeConvention(size))
+    summary = validation_summary(rows)
+    if as_json:
+        doc = {"summary": summary, "rows": [r.to_dict() for r in rows],
+               "provenance": provenance({"size": size, "model": "rod"})}
+        click.echo(json.dumps(json_ready(doc), indent=2))
+    else:
+        click.echo(format_table(rows))
+    if not summary["ok"]:
+        sys.exit(1)

@@ -19,8 +19,60 @@ import click
 
 from ..geometry import format_range
 
-__all__ = ["FractionBar", "JournalProgress", "NullBar", "backend_from_options", "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder",
-           "write_fold_outputs"]
+__all__ = ["DEFAULT_ROOT", "FractionBar", "JournalProgress", "NullBar", "backend_from_options", "choose_output_folder",
+           "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder", "write_fold_outputs"]
+
+#: The parent of every command's default output: ``ringfold-out/<design label>-<what>/``
+#: for one design (fold, fe run, compare, states, branches), ``ringfold-out/studies/NAME``,
+#: ``ringfold-out/export``, ``ringfold-out/sweep.nc``, ``ringfold-out/atlas-<n>gon.nc``.
+DEFAULT_ROOT = Path("ringfold-out")
+
+#: The JSON documents whose ``provenance.inputs`` say which design a folder holds.
+_RECORDS = ("summary.json", "comparison.json", "states.json", "branches.json")
+
+#: The inputs that make a design (the rest, a model's mesh or options, only its accuracy).
+_DESIGN_KEYS = ("ring_type", "ring_parameters", "thickness_m", "height_m", "youngs_modulus_Pa", "poisson_ratio",
+                "shear_modulus_Pa", "model")
+
+
+def _design(inputs: dict) -> dict:
+    return {k: inputs.get(k) for k in _DESIGN_KEYS}
+
+
+def recorded_design(folder: Path) -> tuple[dict | None, str | None]:
+    """``(design, ring description)`` recorded in a folder's outputs, or ``(None, None)``."""
+    import json
+
+    for name in _RECORDS:
+        try:
+            inputs = json.loads((folder / name).read_text())["provenance"]["inputs"]
+            return _design(inputs), inputs.get("ring")
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return None, None
+
+
+def choose_output_folder(out_dir: Path | None, name: str, inputs: dict) -> tuple[Path, str | None]:
+    """The folder one design's outputs go to, and a note when it replaces another design's.
+
+    Without ``--out`` (``out_dir`` None): ``ringfold-out/<name>/``, or ``<name>-2``, ``-3``...
+    when that holds a different design (by the inputs recorded in its JSON outputs): a
+    default folder never replaces another design's files. With ``--out``: that folder; when
+    it holds a different design, the note says whose files are replaced.
+    """
+    mine = _design(inputs)
+    if out_dir is not None:
+        theirs, ring = recorded_design(out_dir)
+        if theirs is not None and theirs != mine:
+            return out_dir, f"{out_dir} held the outputs of another design ({ring}); they are replaced"
+        return out_dir, None
+    k = 1
+    while True:
+        folder = DEFAULT_ROOT / (name if k == 1 else f"{name}-{k}")
+        theirs, _ = recorded_design(folder)
+        if theirs is None and not any((folder / r).exists() for r in _RECORDS) or theirs == mine:
+            return folder, None
+        k += 1
 
 
 def prepare_output_folder(path: Path, option: str = "--out") -> Path:
@@ -197,7 +249,12 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
         f"  zero crossings    {', '.join(f'{t:.4f}' for t in s.zero_crossings) or 'none'} rad",
         f"  stable states     {', '.join(f'{t:.4f}' for t in s.stable_states)} rad"
         f"{'  (bistable)' if s.bistable else ''}",
-        f"  energy barrier    {_value(s, 'energy_barrier', '.4f')}",
+        f"  saddle energy     {_value(s, 'saddle_energy', '.4f')}"
+        + ("" if s.saddle_energy is None else " (U_bar of the unstable unloaded equilibrium between the stable states)"),
+        f"  barrier to fold   {_value(s, 'barrier_to_fold', '.4f')}"
+        + ("" if s.barrier_to_fold is None else " (saddle minus the deployed ring's U_bar)"),
+        f"  barrier to unfold {_value(s, 'barrier_to_unfold', '.4f')}"
+        + ("" if s.barrier_to_unfold is None else " (saddle minus the folded state's U_bar)"),
         f"  classification    {s.state.value}" + (f" ({s.extra['state_reason']})" if s.extra.get("state_reason")
                                                    else ""),
         f"  folded shape      {shape}",
@@ -214,9 +271,15 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
 
 
 def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, **extra) -> dict[str, Path]:
-    """Write ``curves.csv``, ``summary.json`` (with ``extra`` keys) and the figures; ``{name: path}``."""
-    from ..io import write_curves_csv, write_summary_json
+    """Write ``curves.csv``, ``summary.json`` (with ``extra`` keys) and the figures; ``{name: path}``.
 
+    The summary carries the fold's provenance block (inputs, versions, time, command
+    line) unless ``extra`` brings its own.
+    """
+    from ..io import write_curves_csv, write_summary_json
+    from ..provenance import result_provenance
+
+    extra.setdefault("provenance", result_provenance(result))
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"curves.csv": write_curves_csv(result, out_dir / "curves.csv"),
              "summary.json": write_summary_json(summary, out_dir / "summary.json", **extra)}

@@ -14,13 +14,13 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
 import click
 
 from .build import build_specs, given_options, usage_error
 from .options import OUTPUT_FILE, OUTPUT_FOLDER, pop_ring_values, ring_family_options
-from .output import JournalProgress, backend_from_options, prepare_output_file, prepare_output_folder
+from .output import (DEFAULT_ROOT, JournalProgress, backend_from_options, choose_output_folder, prepare_output_file,
+                     prepare_output_folder)
 
 __all__ = ["atlas", "branches", "states"]
 
@@ -69,26 +69,35 @@ def _format_catalog(catalog) -> str:
               help="Which models search: rod (symmetric rings), der (full ring), both (default: those that apply).")
 @click.option("--max-loops", type=click.IntRange(1, 9), default=5, show_default=True,
               help="Largest loop count of the full-ring model's seeds.")
-@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-out/states"), show_default=True,
-              help="Folder for states.json and the figures.")
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for states.json and the figures [default: ringfold-out/<ring>-states/; a default folder "
+                   "never replaces another design's files].")
 @click.option("--json", "as_json", is_flag=True, help="Print the catalog as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figures.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress messages.")
 def states(model, max_loops, out_dir, as_json, no_figures, quiet, **ring_options):
-    """Every state of the unloaded ring: energies, stability, loops, barriers (SPEC 8).
+    """Every state of the unloaded ring: energies, stability, loops, barriers.
 
     Example: ringfold states --polygon 6 --curvature 3
     """
     ring, section, material = build_specs(pop_ring_values(ring_options), given_options())
     models = _models(ring, model)
+    from ..provenance import fold_inputs, provenance
+    from ..specs import design_label
+
+    inputs = fold_inputs(ring, section, material, "states")
+    inputs.update(models=[m.value for m in models], max_loops=max_loops)
+    out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-states", inputs)
     prepare_output_folder(out_dir)
+    if replaced and not as_json:
+        click.echo(f"note: {replaced}", err=True)
     from ..files import write_text_atomic
     from ..states.catalog import state_catalog
 
     if not quiet and not as_json:
         click.echo(f"searching the states of {ring.description} ({', '.join(m.value for m in models)}) ...", err=True)
     catalog = state_catalog(ring, section, material, models=models, max_loops=max_loops)
-    doc = catalog.to_dict()
+    doc = {**catalog.to_dict(), "provenance": provenance(inputs)}
     write_text_atomic(out_dir / "states.json", json.dumps(doc, indent=1) + "\n")
     files = [out_dir / "states.json"]
     if not no_figures and catalog.states:
@@ -113,8 +122,9 @@ def states(model, max_loops, out_dir, as_json, no_figures, quiet, **ring_options
               help="Full-ring model nodes per layer (default 120).")
 @click.option("--max-branches", type=click.IntRange(1, 50), default=12, show_default=True,
               help="Most branches to follow.")
-@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=Path("ringfold-out/branches"), show_default=True,
-              help="Folder for branches.json and the diagram.")
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for branches.json and the diagram [default: ringfold-out/<ring>-branches/; a default "
+                   "folder never replaces another design's files].")
 @click.option("--json", "as_json", is_flag=True, help="Print the diagram as JSON on stdout (nothing else).")
 @click.option("--no-figures", is_flag=True, help="Skip the figure.")
 def branches(model, nodes, max_branches, out_dir, as_json, no_figures, **ring_options):
@@ -129,7 +139,15 @@ def branches(model, nodes, max_branches, out_dir, as_json, no_figures, **ring_op
     chosen = _models(ring, model)[0] if model else _models(ring, None)[0]
     if nodes is not None and chosen is not Model.DER:
         raise click.UsageError("--nodes applies to the full-ring model: add --model der")
+    from ..provenance import fold_inputs, provenance
+    from ..specs import design_label
+
+    inputs = fold_inputs(ring, section, material, chosen)
+    inputs.update(command="branches", nodes=nodes, max_branches=max_branches)
+    out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-branches", inputs)
     prepare_output_folder(out_dir)
+    if replaced and not as_json:
+        click.echo(f"note: {replaced}", err=True)
     settings = BranchingSettings(max_branches=max_branches, max_depth=2)
     if chosen is Model.ROD:
         from ..states.rod import rod_states
@@ -142,6 +160,7 @@ def branches(model, nodes, max_branches, out_dir, as_json, no_figures, **ring_op
                                                       branching=settings)
     doc = _diagram_dict(diagram, found, chosen, ring)
     doc["notes"] = list(notes)
+    doc["provenance"] = provenance(inputs)
     from ..files import write_text_atomic
 
     write_text_atomic(out_dir / "branches.json", json.dumps(doc, indent=1) + "\n")
@@ -262,7 +281,7 @@ def atlas(sides, curvature, layers, corner_ratio, aspect, nu, max_loops, store, 
         values = _curvatures(curvature, sides, SizeConvention(settings.size))
     except ValueError as exc:
         raise usage_error(exc) from None
-    store = store or Path(f"ringfold-out/atlas-{sides}gon.nc")
+    store = store or DEFAULT_ROOT / f"atlas-{sides}gon.nc"
     prepare_output_file(store)
     show = not quiet and not as_json
     t0 = time.perf_counter()

@@ -17,11 +17,14 @@ from pathlib import Path
 import click
 
 from .options import OUTPUT_FOLDER
-from .output import count_bar, prepare_output_folder
+from .output import DEFAULT_ROOT, count_bar, prepare_output_folder
 
 __all__ = ["export", "study"]
 
-_DEFAULT_ROOT = Path("ringfold-out") / "studies"
+_DEFAULT_ROOT = DEFAULT_ROOT / "studies"
+
+#: Configurations ``ringfold export`` writes by default (as the study's ``--export``).
+DEFAULT_FRAMES = 49
 
 
 def _names():
@@ -196,7 +199,7 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
     exported = {}
     if export_data:
         for run, out in zip(runs, outs):
-            exported[run.study.name] = _export_run(run, out, 49)
+            exported[run.study.name] = _export_run(run, out, DEFAULT_FRAMES)
     render_wall = time.perf_counter() - render_start
     index = write_index([(r.study, f) for r, f in zip(runs, reports)], root) if root is not None else None
     failed = False
@@ -227,20 +230,23 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
               help="Output folder.")
 @click.option("--format", "fmt", type=click.Choice(["netcdf", "vtk", "both"]), default="both",
               help="NetCDF (xarray, the whole path) and/or VTK polylines (ParaView).")
-@click.option("--frames", type=int, default=0,
-              help="VTK: write this many configurations, even along the path (default 0: every path point).")
+@click.option("--frames", type=int, default=DEFAULT_FRAMES,
+              help="Configurations to write, evenly along the path, in the VTK series and the NetCDF file (0: every "
+                   "path point; a fold has 50 to 500, and VTK files of all of them run to 100 MB).")
 def export(sources, out_dir, fmt, frames):
     """Export stored folds as NetCDF (path, centreline, frames, moment, energy) and VTK polylines.
 
     SOURCES are stored folds (a study's OUT/cache/*.fold.npz) or study output folders
     (every fold in their cache/). Files that are not stored folds (pickles of older
-    versions included) are not read: they are reported and skipped.
+    versions included) are not read: they are reported and skipped. Files are named
+    <ring>-<model>.nc and <ring>-<model>/fold.vtk.series (e.g. 6-gon_c-1.8-der.nc).
     Example: ringfold export ringfold-out/studies/hexagon
     """
     from ..analysis import frame_indices
     from ..archive import SUFFIX, ArchiveError
     from ..export import write_netcdf, write_vtk
     from ..io import load_result
+    from ..specs import design_label
 
     if frames < 0 or frames == 1:
         raise click.UsageError(f"--frames {frames} is not allowed: use 0 (every point) or an integer >= 2")
@@ -269,16 +275,15 @@ def export(sources, out_dir, fmt, frames):
             click.echo(f"skipped {path}: {exc}", err=True)
             bad += 1
             continue
-        slug = "".join(ch if ch.isalnum() or ch in "+-." else "_" for ch in result.ring.description)
-        stem = f"{slug}-{result.model.value}"
-        if stem in used:
-            stem = f"{stem}-{path.name.removesuffix(SUFFIX)}"
+        stem = f"{design_label(result.ring)}-{result.model.value}"
+        if stem in used:  # the same ring and model folded twice (another section or mesh): the cache key tells
+            stem = f"{stem}-{path.name.removesuffix(SUFFIX)[:8]}"
         used.add(stem)
         written = []
+        indices = frame_indices(result, frames) if frames and len(result.path) > frames else None
         if fmt in ("netcdf", "both"):
-            written.append(write_netcdf(result, out_dir / f"{stem}.nc"))
+            written.append(write_netcdf(result, out_dir / f"{stem}.nc", indices))
         if fmt in ("vtk", "both"):
-            indices = frame_indices(result, frames) if frames else None
             written.append(write_vtk(result, out_dir / stem, indices=indices, stem="fold"))
         click.echo(f"{result.ring.description} ({result.model.value}): {', '.join(str(w) for w in written)}")
     if bad:

@@ -10,6 +10,7 @@ status 2 and a message naming the value and what is allowed.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -225,7 +226,8 @@ def design_map(store, x, y, select, quantities, out):
               help="Full-ring model nodes per layer (default 120).")
 @click.option("--no-packing", is_flag=True, help="Only the straight-line search.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON on stdout.")
-def inverse(sides, layers, model, corner_ratio, aspect, nu, size, scan, start, nodes, no_packing, as_json):
+@click.option("--quiet", "-q", is_flag=True, help="No progress lines (one per fold, on stderr).")
+def inverse(sides, layers, model, corner_ratio, aspect, nu, size, scan, start, nodes, no_packing, as_json, quiet):
     """Find the curvature that folds into straight-line loops, and the one that packs smallest.
 
     Example: ringfold inverse --polygon 6    (and --layers 2 for the double-layer ring)
@@ -237,17 +239,34 @@ def inverse(sides, layers, model, corner_ratio, aspect, nu, size, scan, start, n
     try:
         settings = SweepSettings(size=size, **({"der_nodes_per_layer": nodes} if nodes else {}))
         t0 = time.perf_counter()
+        show = not quiet and not as_json
+        if show:
+            click.echo(f"inverse design of the {layers}-layer {sides}-gon: one line per fold or packing measurement (the searches stop "
+                       "when converged) ...", err=True)
+        counter = iter(range(1, 10**9))
+
+        def progress(ev):
+            if show:
+                packing = "" if math.isnan(ev.packing_ratio) else f", packing {100 * ev.packing_ratio:.2f} %"
+                click.echo(f"  step {next(counter):3d}  c = {ev.curvature:+.5f}  {ev.status}, {ev.loops} loop(s){packing}"
+                           f"  ({ev.seconds:.2f} s; {time.perf_counter() - t0:.1f} s so far)", err=True)
+
         res = inverse_design(sides, layers, model=model, corner_ratio=corner_ratio, aspect=aspect, nu=nu,
-                             settings=settings, scan=scan, start=start, packing=not no_packing)
+                             settings=settings, scan=scan, start=start, packing=not no_packing, progress=progress)
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
     if as_json:
-        click.echo(json.dumps(json_ready(res.to_dict()), indent=2))
+        from ..provenance import provenance
+
+        block = provenance({"sides": sides, "layers": layers, "model": res.model, "corner_ratio": corner_ratio,
+                            "aspect": aspect, "nu": nu, "size": size, "scan": scan, "start": start,
+                            "settings": settings.to_dict(), "packing_search": not no_packing})
+        click.echo(json.dumps(json_ready({**res.to_dict(), "provenance": block}), indent=2))
         return
     s = res.straight
     lines = [f"inverse design: {layers}-layer {sides}-gon, {res.model} model ({time.perf_counter() - t0:.1f} s)",
              f"  straight-line loops   c = {s.curvature:.5f} (model; {s.folds} folds; {s.message})",
-             f"  force-free prediction c = {s.predicted:.5f}  (c = -4 pi R0 / L_ring(c), SPEC 6); "
+             f"  force-free prediction c = {s.predicted:.5f}  (c = -4 pi R0 / L_ring(c): the folded force-free shift 4 pi / L_ring cancels it); "
              f"difference {s.curvature - s.predicted:+.2e}",
              f"  straight-sides band   c in [{s.band[0]:.4f}, {s.band[1]:.4f}] (folded |k1| <= 10 % of 4 pi / L_ring)",
              f"  folded straight ring  its sides' curvature 4 pi R0 / L_ring(0) = {res.folded_straight_ring_curvature:.5f}; "

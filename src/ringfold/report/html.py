@@ -32,7 +32,8 @@ from pathlib import Path
 
 from .._version import __version__
 from ..files import write_text_atomic
-from ..io import summary_to_json
+from ..io import json_ready, summary_to_json
+from ..provenance import provenance, result_provenance
 from ..studies import JobSource, Study, StudyRun
 from .render import ANIMATION_FRAMES, render_tasks, run_render_tasks
 from .table import provenance_lines, study_summaries, study_table, table_columns, write_table_csv, write_table_markdown
@@ -47,7 +48,7 @@ FIGURES = {
     "curves": "(a) Moment and (b) strain energy against the bending angle, one colour per ring; rod model solid, "
               "full-ring model dashed.",
     "packing": "Packing ratio of the folded ring against the side curvature; numbers give the loops of the folded "
-               "state; stars: the source study's 3D finite-element values (SPEC 6).",
+               "state; stars: the 3D finite-element values the source study reports.",
     "snapshots": "Folding path in isometric 3D at theta = 0, pi/4, pi/2, 3pi/4, pi (A, B: loading points).",
 }
 
@@ -114,9 +115,17 @@ def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: boo
     csv_path = write_table_csv(run, out / "table.csv", rows)
     md_path = write_table_markdown(run, out / "table.md", rows)
     summaries_path = out / "summaries.json"
-    # one JSON document per fold, as `ringfold fold --json` prints it (NaN -> null)
-    write_text_atomic(summaries_path, "[\n" + ",\n".join(summary_to_json(s, case=case, model_used=model.value)
-                                                         for (case, model), s in summaries.items()) + "\n]\n")
+    # one JSON document per fold, as `ringfold fold --json` prints it (NaN -> null), with its provenance
+    def _provenance(case, model):
+        result = run.results(case).get(model)
+        return result_provenance(result, study=run.study.name, case=case) if result is not None else None
+
+    write_text_atomic(summaries_path, "[\n" + ",\n".join(
+        summary_to_json(s, case=case, model_used=model.value, provenance=_provenance(case, model))
+        for (case, model), s in summaries.items()) + "\n]\n")
+    block = provenance({"study": run.study.name, "section": run.study.section, "material": run.study.material,
+                        "loading": run.study.loading, "rings": [c.ring.description for c in run.study.cases],
+                        "models": [m.value for m in run.study.models]})
     study = run.study
     figures = {k: v for k, v in files.items() if not k.startswith("animation:")}
     animations = {k.split(":", 1)[1]: v for k, v in files.items() if k.startswith("animation:")}
@@ -137,6 +146,13 @@ def _assemble(run: StudyRun, out: Path, files: dict[str, Path], interactive: boo
               f"{len(study.cases)} rings, {len(run.outcomes)} folds ({computed} computed in this run, {cached} "
               f"from the cache, {failed} failed; {fold_seconds:.1f} s of fold time in all). Generated "
               f"{datetime.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')}.</p>",
+              '<h2>Provenance</h2><ul id="provenance">',
+              f"<li>written by ringfold {html.escape(block['ringfold_version'])} at "
+              f"<time>{html.escape(block['created_utc'])}</time> (UTC)</li>",
+              f"<li>command line: <code>{html.escape(block['command_line'] or 'none (the Python API)')}</code></li>",
+              f"<li>inputs (SI units): <code>{html.escape(json.dumps(json_ready(block['inputs']), sort_keys=True))}"
+              "</code>; each fold's own inputs are in <a href=\"summaries.json\">summaries.json</a></li>",
+              "</ul>",
               "<h2>Models and mesh</h2><ul>"]
     parts += [f"<li>{html.escape(line)}</li>" for line in provenance_lines(run)]
     parts.append("</ul>")

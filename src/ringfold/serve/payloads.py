@@ -230,7 +230,10 @@ def download(result: FoldResult, name: str, *, stem: str, notes: list[str] | Non
     if name == "summary.json":
         from ..io import summary_to_json
 
+        from ..provenance import result_provenance
+
         extra = {"notes": list(notes)} if notes else {}
+        extra["provenance"] = result_provenance(result, written_by="ringfold serve (the designer)")
         content = (summary_to_json(analysis.summarize(result), **extra) + "\n").encode()
     elif name == "curves.csv":
         from ..io import curves_csv

@@ -24,6 +24,7 @@ from typing import Any
 from filelock import FileLock, Timeout
 
 from .._version import __version__
+from ..provenance import netcdf_attributes, provenance
 from ..files import remove_stale_temporaries
 from ..io import json_ready
 from ..limits import refuse_enum_value
@@ -117,9 +118,12 @@ def run_sweep(space: GridSpace | RandomSpace | Sequence[Design], store: str | Pa
                             scheduler=scheduler, workers=workers, progress=progress, on_start=on_start)
         records = [run.records.get(k) or {"status": "error", "message": "not evaluated"} for k in keys]
         attrs = {"ringfold_version": __version__, "settings": json.dumps(settings.to_dict(), sort_keys=True)}
+        inputs = {"settings": settings.to_dict(), "designs": len(designs)}
         if hasattr(space, "to_dict"):
             attrs["space"] = json.dumps(space.to_dict(), sort_keys=True)
             attrs["varied"] = ",".join(space.varied)
+            inputs["space"] = space.to_dict()
+        attrs.update(netcdf_attributes(provenance(inputs, computed=run.computed, reused=run.reused)))
         ds = build_dataset(designs, keys, records, attrs)
         save_store(ds, store)
     return SweepOutcome(ds, store, run.computed, run.reused, run.seconds, run.rejected)

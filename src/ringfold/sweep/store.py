@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
+from ..export import cf_attributes
 from ..files import atomic_path, write_text_atomic
 from ..io import json_ready
 from ..limits import short_repr
@@ -35,12 +36,14 @@ STORE_FIELDS: dict[str, tuple[str, Any, str]] = {
     "status": ("str", "", "completed | failed (path stopped early) | invalid (design rejected) | error"),
     "stop_reason": ("str", "", "why the path ended: completed or the stop reason (ringfold.results.FoldStatus)"),
     "message": ("str", "", "why the path ended, or why the design failed"),
-    "state": ("str", "", "foldable | inverts | unfoldable | unknown (SPEC 4)"),
+    "state": ("str", "", "foldable | inverts | unfoldable | unknown"),
     "peak_moment": ("f8", math.nan, "M_bar = M R0 / GJ at the snapping point (NaN: no interior maximum)"),
     "theta_at_peak": ("f8", math.nan, "rad"),
     "energy_at_pi": ("f8", math.nan, "U_bar = U R0 / GJ at theta = pi"),
-    "energy_at_pi_force_free": ("f8", math.nan, "8 pi^2 alpha R0 / L_ring (SPEC 6)"),
-    "energy_barrier": ("f8", math.nan, "U_bar at the highest unstable unloaded equilibrium"),
+    "energy_at_pi_force_free": ("f8", math.nan, "U_bar of the force-free folded state, 8 pi^2 alpha R0 / L_ring"),
+    "saddle_energy": ("f8", math.nan, "U_bar of the highest unstable unloaded equilibrium on the path"),
+    "barrier_to_fold": ("f8", math.nan, "saddle_energy - U_bar(0): barrier height from the deployed ring"),
+    "barrier_to_unfold": ("f8", math.nan, "saddle_energy - U_bar(pi): barrier height from the folded state"),
     "moment_at_end": ("f8", math.nan, "M_bar at the end of the path"),
     "theta_end": ("f8", math.nan, "rad"),
     "bistable": ("bool", False, "two stable unloaded states along the path (false also where unknown: see state)"),
@@ -166,16 +169,19 @@ def build_dataset(designs: Sequence[Design], keys: Sequence[str], records: Seque
             arr = np.array([int(v) for v in values], dtype=np.int32)
         else:
             arr = np.array([float(v) for v in values], dtype=np.float64)
-        data[name] = ("design", arr, {"description": doc})
+        data[name] = ("design", arr, {"description": doc, **cf_attributes(name)})
     for name, dim in _LIST_FIELDS.items():
         lists = [list(r.get(name, [])) for r in records]
         width = max((len(v) for v in lists), default=0)
         arr = np.full((n, width), np.nan)
         for i, v in enumerate(lists):
             arr[i, :len(v)] = v
-        data[name] = (("design", dim), arr, {"description": f"rad, padded with NaN along {dim}"})
+        data[name] = (("design", dim), arr, {"description": f"rad, padded with NaN along {dim}", **cf_attributes(name)})
     ds = xr.Dataset(data, coords=coords, attrs=dict(attrs or {}))
-    ds["ok"] = ("design", ds["status"].values == "completed", {"description": "the fold reached theta_end"})
+    for name in ds.coords:
+        ds[name].attrs.update(cf_attributes(name))
+    ds["ok"] = ("design", ds["status"].values == "completed",
+                {"description": "the fold reached theta_end", **cf_attributes("ok")})
     return ds
 
 
