@@ -27,7 +27,7 @@ import numpy as np
 
 from ._version import __version__
 from .continuation import ContinuationSettings, SpecialPoint, SpecialPointKind
-from .der.options import DEROptions
+from .der.options import ContactOptions, DEROptions
 from .fe.calibration import TorsionCalibrationResult
 from .fe.deck import BeamMesh
 from .fe.options import FEOptions, ModelPart, TorsionCalibration
@@ -51,7 +51,7 @@ SUFFIX = ".fold.npz"
 TYPES: dict[str, type] = {cls.__name__: cls for cls in (
     FoldResult, FoldPath, Stiffness, Section, Material, Loading, ContinuationSettings, SpecialPoint,
     PolygonRing, CircleRing, CoiledPolygonRing, ArcChainRing, Segment, LoadingPoint,
-    RodOptions, DEROptions, FEOptions, BeamMesh, TorsionCalibrationResult,
+    RodOptions, DEROptions, ContactOptions, FEOptions, BeamMesh, TorsionCalibrationResult,
     Model, FoldStatus, SizeConvention, SegmentKind, SpecialPointKind, SymmetricEnd, ModelPart, TorsionCalibration,
 )}
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shutil
 
@@ -342,3 +343,47 @@ def test_cli_study_rejects_bad_input(tmp_path):
     spec.write_text("[[rings]]\npolygon = 6\ncurvature = 7\n")
     r = runner.invoke(main, ["study", "--spec", str(spec), "--out", str(tmp_path)])
     assert r.exit_code == 2 and "curvature 7.0 is outside" in r.output
+
+
+# --- with self-contact ---------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_study_with_contact_folds_each_full_ring_case_again_and_reports_both(tmp_path):
+    """The hexagon at its concave limit (the source lists c = -2.1): without contact both
+    models fold it into three loops at 2.0 %, and the full-ring path passes through itself
+    on the way; with contact its strands touch instead (every gap open) and it turns
+    inside out into one loop (measured: 1 loop, smallest gap +0.21 of the contact
+    distance). Both appear in the table, the fold with contact in its own columns."""
+    from ringfold.report.table import study_table, table_columns
+
+    study = builtin_study("hexagon", nodes_per_layer=120).reduced(["c = -2.1"])
+    with_contact = study_from_dict({"contact": True, "nodes_per_layer": 120,
+                                    "rings": [{"polygon": 6, "curvature": -2.1}], "clamp_curvatures": True})
+    assert with_contact.contact and len(with_contact.jobs()) == 3
+    study = dataclasses.replace(study, contact=True)
+    jobs = study.jobs()
+    assert [(j.model, j.contact) for j in jobs] == [(Model.ROD, False), (Model.DER, False), (Model.DER, True)]
+    assert len({j.key for j in jobs}) == 3  # three cache files
+    run = run_study(study, tmp_path, workers=1)
+    plain, touching = run.result("c = -2.1", Model.DER), run.result("c = -2.1", Model.DER, contact=True)
+    assert plain.options.contact is None and touching.options.contact is not None
+    row = study_table(run)[0]
+    keys = {c.key for c in table_columns(study)}
+    assert {"der_passes_through_itself", "der_contact_loops", "der_contact_min_gap"} <= keys
+    assert row["rod_loops"] == row["der_loops"] == 3 and row["der_passes_through_itself"] is True
+    assert row["der_contact_passes_through_itself"] is False and row["der_contact_min_gap"] >= 0.0
+    assert row["der_contact_loops"] == 1 and row["der_contact_state"] == "inverts"
+    assert abs(row["der_contact_theta_end"] - math.pi) < 1e-9
+    # the peak comes before any strand touches: the same with and without contact
+    assert row["der_contact_peak_moment"] == pytest.approx(row["der_peak_moment"], rel=1e-9)
+    again = run_study(study, tmp_path, workers=1)
+    assert again.count(JobSource.CACHE) == 3
+
+
+def test_contact_in_spec_files_and_on_the_command_line_is_checked(tmp_path):
+    with pytest.raises(StudySpecError, match="contact = 'yes' is not allowed: give true or false"):
+        study_from_dict({"contact": "yes", "rings": [{"circle": True}]})
+    spec = tmp_path / "rod.toml"
+    spec.write_text('[[rings]]\npolygon = 6\ncurvature = 0\nmodels = ["rod"]\n')
+    r = CliRunner().invoke(main, ["study", "--spec", str(spec), "--contact", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "no ring of this study is folded by the full-ring model" in r.output

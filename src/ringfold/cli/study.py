@@ -60,7 +60,10 @@ def _fmt(v, spec=".4f") -> str:
 
 
 def _summary_lines(run, rows) -> list[str]:
-    """A compact table of the report's rows (no analysis is run again)."""
+    """A compact table of the report's rows (no analysis is run again); with contact, a
+    ``+cont`` line under each full-ring fold."""
+    from ..results import Model
+
     lines = [f"  {'ring':<16} {'model':<5} {'peak M_bar':>10} {'theta_peak':>10} {'U_bar(pi)':>9} "
              f"{'packing':>8} {'loops':>5}  class"]
     by_case = {row["case"]: row for row in rows}
@@ -77,6 +80,15 @@ def _summary_lines(run, rows) -> list[str]:
                          f"{_fmt(row[f'{m}_theta_at_peak']):>10} {_fmt(row[f'{m}_energy_at_pi']):>9} "
                          f"{_fmt(100 * packing, '.2f'):>7}% {row[f'{m}_loops']:>5}  {row[f'{m}_state']}"
                          f"{'' if status == 'completed' else ' (' + status + ')'}")
+        if run.study.contact and Model.DER in case.models:
+            packing = row.get("der_contact_packing_ratio")
+            gap = row.get("der_contact_min_gap")
+            lines.append(f"  {'':<16} {'+cont':<5} {_fmt(row.get('der_contact_peak_moment')):>10} {'':>10} "
+                         f"{_fmt(row.get('der_contact_energy_at_pi')):>9} "
+                         f"{_fmt(None if packing is None else 100 * packing, '.2f'):>7}% "
+                         f"{_fmt(row.get('der_contact_loops'), 'd'):>5}  {row.get('der_contact_state') or 'not run'}"
+                         f" (contact: to theta = {_fmt(row.get('der_contact_theta_end'), '.3f')}, smallest gap "
+                         f"{_fmt(gap, '+.2f')} of the contact distance)")
     return lines
 
 
@@ -108,9 +120,12 @@ def _export_run(run, out: Path, frames: int) -> list[Path]:
 @click.option("--no-animations", is_flag=True, help="Skip the GIF animations (faster).")
 @click.option("--no-interactive", is_flag=True, help="Skip the interactive 3D views (smaller HTML, no plotly.js).")
 @click.option("--export", "export_data", is_flag=True, help="Also write every fold as NetCDF (data/) and VTK (vtk/).")
+@click.option("--contact", is_flag=True,
+              help="Also fold every full-ring case with self-contact (strands touch at t side by side, h stacked); "
+                   "the report adds its columns beside the fold without contact (about 3 times the full-ring cost).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars.")
 def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animations, no_interactive, export_data,
-          quiet):
+          contact, quiet):
     """Run a study: fold every ring with its models, then write figures, animations and an HTML report.
 
     NAME is one of the source study's studies (hexagon, octagon, double-square,
@@ -124,6 +139,7 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
     from ..report import write_index, write_reports
     from ..studies import (BUILTIN_STUDIES, DEFAULT_WORKERS, JobSource, StudySpecError, builtin_study, load_study_spec,
                            run_studies)
+    from ..results import Model
     from ..studies.runner import CacheLocked
     from ..studies.study import MAX_NODES_PER_LAYER
 
@@ -155,6 +171,11 @@ def study(name, spec_file, out_dir, workers, nodes_per_layer, cases, no_animatio
                        if any(c.label in cases for c in s.cases)]
     except StudySpecError as exc:
         raise click.UsageError(str(exc)) from None
+    if contact:
+        if not any(Model.DER in s.models for s in studies):
+            raise click.UsageError("--contact adds full-ring folds with self-contact, but no ring of this study "
+                                   "is folded by the full-ring model")
+        studies = [replace(s, contact=True) for s in studies]
     if name == "all":
         root = out_dir or _DEFAULT_ROOT
         outs = [root / s.name for s in studies]

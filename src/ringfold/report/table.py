@@ -84,6 +84,18 @@ _PER_MODEL = (
     ("fold_seconds", "fold time (s)", "float"),
 )
 
+#: The columns of the full-ring fold with self-contact (``Study.contact``).
+_WITH_CONTACT = (
+    ("peak_moment", "peak M̄", "float"),
+    ("energy_at_pi", "Ū(π)", "float"),
+    ("packing_ratio", "packing", "percent"),
+    ("loops", "loops", "int"),
+    ("state", "classification", "text"),
+    ("theta_end", "θ reached", "float"),
+    ("min_gap", "smallest gap / contact distance − 1", "float"),
+    ("passes_through_itself", "passes through itself", "bool"),
+)
+
 _REPORTED = (
     ("packing_ratio", "packing", "percent"),
     ("loops", "loops", "int"),
@@ -110,6 +122,10 @@ def table_columns(study: Study) -> list[Column]:
                  Column("rel_diff_energy_at_pi", "Δ Ū(π) relative", "relative"),
                  Column("diff_packing_ratio", "Δ packing", "diff_percent"),
                  Column("models_agree", "same loops and class", "bool")]
+    if study.contact and Model.DER in study.models:
+        cols.append(Column("der_passes_through_itself", f"passes through itself ({MODEL_LABELS[Model.DER]})", "bool"))
+        for key, header, kind in _WITH_CONTACT:
+            cols.append(Column(f"der_contact_{key}", f"{header} ({MODEL_LABELS[Model.DER]}, with contact)", kind))
     reported = {k for c in study.cases for k in c.reported}
     for key, header, kind in _REPORTED:
         if key in reported:
@@ -129,9 +145,24 @@ def _stable_at_pi(result: FoldResult) -> bool | None:
 def study_summaries(run: StudyRun) -> dict[tuple[str, Model], FoldSummary]:
     out = {}
     for o in run.outcomes:
-        if o.result is not None and len(o.result.path):
+        if o.result is not None and len(o.result.path) and not o.job.contact:
             out[(o.job.case, o.job.model)] = analysis.summarize(o.result)
     return out
+
+
+def _contact_values(run: StudyRun, case: str) -> dict:
+    """The ``der_contact_*`` values of ``case`` (None where its fold with contact is missing)."""
+    o = run.outcome(case, Model.DER, contact=True)
+    if o is None or o.result is None or not len(o.result.path):
+        return {f"der_contact_{key}": None for key, _, _ in _WITH_CONTACT}
+    s = analysis.summarize(o.result)
+    gaps = np.asarray(o.result.model_data.get("contact_min_gap", []), dtype=float)
+    gaps = gaps[np.isfinite(gaps)]
+    values = {"peak_moment": s.peak_moment, "energy_at_pi": s.energy_at_pi, "packing_ratio": s.packing_ratio,
+              "loops": s.loops, "state": s.state.value, "theta_end": float(o.result.path.theta[-1]),
+              "min_gap": float(gaps.min()) if len(gaps) else None,
+              "passes_through_itself": s.extra.get("passes_through_itself")}
+    return {f"der_contact_{key}": values[key] for key, _, _ in _WITH_CONTACT}
 
 
 def study_table(run: StudyRun, summaries: dict | None = None) -> list[dict]:
@@ -170,6 +201,9 @@ def study_table(run: StudyRun, summaries: dict | None = None) -> list[dict]:
                 ref = getattr(rod, key) if rod is not None else None
                 row[f"rel_diff_{key}"] = d / ref if d is not None and ref not in (None, 0.0) else None
         row["models_agree"] = (rod.loops == der.loops and rod.state == der.state) if rod and der else None
+        if run.study.contact:
+            row["der_passes_through_itself"] = der.extra.get("passes_through_itself") if der else None
+            row.update(_contact_values(run, case.label))
         for key, _, _ in _REPORTED:
             row[f"reported_{key}"] = case.reported.get(key)
         rows.append(row)

@@ -29,7 +29,7 @@ from .study import DEFAULT_NODES_PER_LAYER, Study, StudyCase, StudySpecError
 __all__ = ["load_study_spec", "study_from_dict"]
 
 _TOP_KEYS = {"name", "title", "models", "nodes_per_layer", "section", "material", "theta_end", "rings",
-             "clamp_curvatures", "notes"}
+             "clamp_curvatures", "notes", "contact"}
 _RING_KEYS = {"polygon", "curvatures", "curvature", "layers", "size", "R0", "corner_radius", "circle", "eight",
               "chain", "models", "label", "layer_offset", "waist_ratio"}
 
@@ -129,6 +129,7 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
         models = ["rod", "der"]          # optional; default: rod and der where the rod
                                          # model applies (two mirror symmetries), else der
         nodes_per_layer = 160            # full-ring mesh (optional)
+        contact = false                  # true: also fold with self-contact (full ring)
         clamp_curvatures = false         # true: out-of-range c -> nearest limit, with a note
         theta_end = 3.141592653589793    # optional, rad
         [section]                        # mm (optional; default t = 0.5, h = 2)
@@ -197,8 +198,11 @@ def study_from_dict(data: Mapping, *, base: str | Path | None = None, default_na
     title = data.get("title", name)
     if not isinstance(title, str):
         raise StudySpecError(f"title = {short_repr(title)} is not allowed: it must be a string")
+    contact = data.get("contact", False)
+    if not isinstance(contact, bool):
+        raise StudySpecError(f"contact = {short_repr(contact)} is not allowed: give true or false")
     return Study(name, title, tuple(cases), section=section, material=material,
-                 loading=loading, nodes_per_layer=nodes, notes=tuple(str(n) for n in notes))
+                 loading=loading, nodes_per_layer=nodes, contact=contact, notes=tuple(str(n) for n in notes))
 
 
 class _NoAliasLoader(yaml.SafeLoader):

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..der.options import DEROptions
+from ..der.options import ContactOptions, DEROptions
 from ..fold import ModelNotApplicable, check_applicable, fold
 from ..geometry import Ring
 from ..io import spec_key
@@ -148,6 +148,10 @@ class Study:
         to ``pi``.
     nodes_per_layer
         Full-ring (``Model.DER``) mesh: nodes per layer of the ring.
+    contact
+        Also fold every ring that the full-ring model folds with self-contact on
+        (:class:`~ringfold.der.ContactOptions` defaults: strands touch at ``t`` side by
+        side, ``h`` stacked), next to the fold without contact.
     notes
         Free-text remarks shown in the report (e.g. clamped curvatures).
     """
@@ -159,6 +163,7 @@ class Study:
     material: Material = Material()
     loading: Loading = Loading()
     nodes_per_layer: int = DEFAULT_NODES_PER_LAYER
+    contact: bool = False
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -187,6 +192,8 @@ class Study:
         object.__setattr__(self, "cases", cases)
         object.__setattr__(self, "nodes_per_layer", nodes)
         object.__setattr__(self, "notes", tuple(self.notes))
+        if not isinstance(self.contact, bool):
+            raise StudySpecError(f"contact {short_repr(self.contact)} is not allowed: give true or false")
 
     @property
     def all_notes(self) -> tuple[str, ...]:
@@ -210,10 +217,15 @@ class Study:
         raise StudySpecError(f"model {model.value!r} is not run by studies")
 
     def jobs(self) -> tuple["FoldJob", ...]:
-        """Every ``(case, model)`` fold of the study."""
-        return tuple(FoldJob(self.name, case.label, case.ring, self.section, self.material, self.loading, m,
-                             self.options(m, case.ring))
-                     for case in self.cases for m in case.models)
+        """Every ``(case, model)`` fold of the study, then (with ``contact``) every
+        full-ring fold again with self-contact."""
+        plain = tuple(FoldJob(self.name, case.label, case.ring, self.section, self.material, self.loading, m,
+                              self.options(m, case.ring))
+                      for case in self.cases for m in case.models)
+        if not self.contact:
+            return plain
+        return plain + tuple(replace(job, options=replace(job.options, contact=ContactOptions()))
+                             for job in plain if job.model is Model.DER)
 
     def case(self, label: str) -> StudyCase:
         for c in self.cases:
@@ -255,8 +267,13 @@ class FoldJob:
         return spec_key(self.ring, self.section, self.material, self.loading, self.model, self.options)
 
     @property
+    def contact(self) -> bool:
+        """Whether the fold has self-contact (full-ring model with ``options.contact``)."""
+        return getattr(self.options, "contact", None) is not None
+
+    @property
     def label(self) -> str:
-        return f"{self.study}: {self.case} ({self.model.value})"
+        return f"{self.study}: {self.case} ({self.model.value}{', contact' if self.contact else ''})"
 
     @property
     def cost(self) -> float:
@@ -309,16 +326,18 @@ class StudyRun:
     outcomes: tuple[JobOutcome, ...]
     wall_seconds: float
 
-    def outcome(self, case: str, model: Model) -> JobOutcome | None:
+    def outcome(self, case: str, model: Model, *, contact: bool = False) -> JobOutcome | None:
+        """The fold of ``case`` with ``model`` (with self-contact if ``contact``), if run."""
         model = Model(model)
         for o in self.outcomes:
-            if o.job.case == case and o.job.model is model:
+            if o.job.case == case and o.job.model is model and o.job.contact is contact:
                 return o
         return None
 
-    def result(self, case: str, model: Model) -> FoldResult | None:
-        """The fold of ``case`` with ``model``, or None if it failed or was not run."""
-        o = self.outcome(case, model)
+    def result(self, case: str, model: Model, *, contact: bool = False) -> FoldResult | None:
+        """The fold of ``case`` with ``model`` (``contact``: the one with self-contact), or
+        None if it failed or was not run."""
+        o = self.outcome(case, model, contact=contact)
         return None if o is None else o.result
 
     def results(self, case: str) -> dict[Model, FoldResult]:
