@@ -37,6 +37,7 @@ import pytest
 from click.testing import CliRunner
 
 from ringfold.cli import main
+from ringfold.results import Model
 
 from .snippets import (README, ROOT, Command, console_commands, is_synopsis, readme_blocks, readme_inline_commands,
                        rst_blocks, rst_files, shell_commands)
@@ -62,6 +63,8 @@ PARSE_ONLY = {
         "three full state searches, about 30 s",
     "ringfold atlas --polygon 6 --curvature admissible:101": "101 state searches, about 9 minutes",
     "ringfold study all --workers 2": "every study of the source study, about 10 minutes",
+    "ringfold study double-square --contact --no-animations":
+        "six double-layer folds with and without contact, minutes (tests/studies/test_studies.py runs --contact)",
     "ringfold sweep --polygon 4,6,8 --curvature admissible:20 --aspect 2:8:4 --out ringfold-out/grid.nc":
         "240 folds on a local Dask cluster",
     "ringfold sweep --polygon 6 --curvature -2:3 --aspect 2:8 --random 200 --seed 1 --out ringfold-out/random.nc":
@@ -180,9 +183,6 @@ def test_readme_ring_file_is_valid(tmp_path):
     assert json.loads(ring_json[0].text)["name"] == "stadium" and ring.symmetric
 
 
-@pytest.mark.xfail(strict=True, reason="the README's study file sets models = ['rod', 'der'] for every ring, "
-                                       "and its double-layer ring cannot take the rod model: load_study_spec "
-                                       "refuses the file (the README needs a fix; then remove this mark)")
 def test_readme_study_file_is_valid(tmp_path):
     """The README's study file (TOML) is accepted by :func:`ringfold.studies.load_study_spec`."""
     from ringfold.studies import load_study_spec
@@ -192,6 +192,8 @@ def test_readme_study_file_is_valid(tmp_path):
     (tmp_path / "my_rings.toml").write_text(study_toml[0].text)
     study = load_study_spec(tmp_path / "my_rings.toml")
     assert study.name == "mine" and len(study.cases) >= 3
+    # the default models: rod and full ring where the rod applies, the full ring elsewhere
+    assert {c.label: c.models for c in study.cases}["2-layer 4-gon c = -1"] == (Model.DER,)
 
 
 @pytest.mark.parametrize("command", _readme_commands(), ids=lambda c: c.text)
