@@ -24,6 +24,7 @@ from .interpolation import hermite, hermite_root, hermite_stationary_points
 from .results import FoldResult
 
 __all__ = [
+    "EndContact",
     "Equilibrium",
     "FoldState",
     "FoldSummary",
@@ -31,6 +32,7 @@ __all__ = [
     "PathPassage",
     "SideCurvature",
     "SnappingPoint",
+    "end_contacts",
     "folded_shape",
     "folded_side_curvature",
     "force_free_folded_energy",
@@ -415,6 +417,56 @@ def path_passages(result: FoldResult) -> tuple[PathPassage, ...]:
         s_next = np.append(after.s[1:], after.length)
         s = tuple(float(0.5 * (after.s[k] + s_next[k]) / after.length) for k in (first.i, first.j))
         out.append(PathPassage(theta=float(theta), s=s, segments=len(place)))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class EndContact:
+    """Two strands touching in the last configuration of a fold with self-contact.
+
+    Attributes
+    ----------
+    s : tuple of float
+        Arc-length positions of the two strands' closest points from loading corner
+        ``A``, over the ring length (in [0, 1)).
+    gap : float
+        Centreline distance over the contact distance, minus 1 (0: touching; positive:
+        within the barrier's range, not yet touching).
+    stacked : bool
+        Whether the strands lie on each other (their separation mostly along the strips'
+        height ``h``) rather than side by side (along ``t``).
+    on_top : int or None
+        Which of the two (0 or 1, as in ``s``) lies higher along the folded plane's normal
+        (oriented like the deployed ring's, about which the ring runs counterclockwise);
+        None when the separation lies in the folded plane (side by side).
+    """
+
+    s: tuple[float, float]
+    gap: float
+    stacked: bool
+    on_top: int | None
+
+
+def end_contacts(result: FoldResult) -> tuple[EndContact, ...]:
+    """Where the strands touch at the end of a full-ring fold with contact, and which lies
+    on top (empty for a fold without contact or without touching strands)."""
+    md = result.model_data
+    if "contact_end_s" not in md or not len(md["contact_end_s"]) or not len(result.path):
+        return ()
+    first, last = result.configuration(0), result.configuration(len(result.path) - 1)
+    n0 = shape.best_fit_plane(first.points)[1]
+    d = np.roll(first.points, -1, axis=0) - first.points
+    if float(np.sum(np.cross(first.points - first.points.mean(axis=0), d) @ n0)) < 0.0:
+        n0 = -n0  # the deployed ring runs counterclockwise about n0
+    n1 = shape.best_fit_plane(last.points)[1]
+    n1 = n1 if float(n1 @ n0) >= 0.0 else -n1
+    out = []
+    for arc, gap, stack, sep in zip(md["contact_end_s"], md["contact_end_gaps"], md["contact_end_stacking"],
+                                    md["contact_end_separation_bar"]):
+        height = float(np.asarray(sep) @ n1)
+        lying = abs(height) > 0.5 * float(np.linalg.norm(sep))  # mostly across the folded plane
+        out.append(EndContact(s=tuple(float(a / last.length) % 1.0 for a in arc), gap=float(gap),
+                              stacked=bool(stack > 0.5), on_top=(1 if height > 0.0 else 0) if lying else None))
     return tuple(out)
 
 

@@ -20,7 +20,7 @@ from ringfold import (
     fold,
     summarize,
 )
-from ringfold.analysis import path_passages
+from ringfold.analysis import end_contacts, path_passages
 from ringfold.der import ContactOptions, DEROptions
 from ringfold.der import contact as C
 from ringfold.der.model import DiscreteRingProblem
@@ -272,6 +272,24 @@ def test_end_state_reports_where_strands_touch(contact_folds):
     loaded = np.flatnonzero(np.linalg.norm(md["contact_forces_bar"][-1], axis=1) > 1e-9)
     assert set(loaded) <= set(pairs.ravel()) | set((pairs + 1).ravel() % N)
     np.testing.assert_allclose(md["contact_distance_bar"], [T_BAR, H_BAR])
+    # the same pairs as analysis.end_contacts reads them: positions over L, side by side at
+    # the corners (no strand on top)
+    touching = end_contacts(result)
+    assert len(touching) == len(pairs)
+    np.testing.assert_allclose([c.s for c in touching], s % 1.0, atol=1e-12)
+    assert all(not c.stacked and c.on_top is None for c, corner in zip(touching, at_corners) if corner)
+    assert [c.gap for c in touching] == list(md["contact_end_gaps"])
+    # the shapes figure marks them, and says the end is not flat (no loops to count)
+    import matplotlib.pyplot as plt
+
+    from ringfold.plotting import plot_shapes
+
+    fig = plot_shapes(result)
+    ax = fig.axes[0]
+    marks = [line for line in ax.lines if line.get_gid() == "touching"]
+    assert len(marks) == 1 and len(marks[0].get_xdata()) == len(touching)
+    assert summarize(result).null_reasons.get("loops") and ax.get_title().startswith("not flat")
+    plt.close(fig)
 
 
 def test_bad_contact_options():

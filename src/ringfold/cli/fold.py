@@ -158,6 +158,8 @@ def _contact_summary(result) -> dict:
     """The contact quantities of a full-ring fold with contact, for the JSON summary."""
     import numpy as np
 
+    from ..analysis import end_contacts
+
     d = result.model_data
     gaps = np.asarray(d.get("contact_min_gap", []), dtype=float)
     finite = gaps[np.isfinite(gaps)]
@@ -166,6 +168,12 @@ def _contact_summary(result) -> dict:
                                "negative would be penetration; null: no strands ever in reach",
             "max_pairs": int(np.max(d.get("contact_pairs", [0]))),
             "touching_pairs_at_end": int(len(d.get("contact_end_pairs", []))),
+            "touching_at_end": [{"s_over_length": list(c.s), "gap": c.gap, "stacked": c.stacked,
+                                 "on_top": c.on_top} for c in end_contacts(result)],
+            "touching_at_end_meaning": "the strands' arc positions from corner A over the ring length; gap: distance "
+                                       "over contact distance minus 1; stacked: lying on each other (along h); "
+                                       "on_top: which of the two lies higher along the folded plane's normal "
+                                       "(null: side by side)",
             "renumberings": int(d.get("contact_renumberings", 0))}
 
 

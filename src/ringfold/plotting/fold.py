@@ -191,7 +191,9 @@ def plot_shapes(result: FoldResult, ax: Axes | None = None):
     positive ``u`` side), in units of ``R0`` with equal aspect: the deployed ring (first
     path point) grey, the folded one (last path point) in colour; the loading corners
     ``A`` and ``B`` of the folded ring are marked. The axes title gives the loop count
-    and packing ratio of the folded state (:func:`ringfold.analysis.folded_shape`).
+    and packing ratio of the folded state (:func:`ringfold.analysis.folded_shape`). A fold
+    with self-contact marks where its strands touch at the end
+    (:func:`ringfold.analysis.end_contacts`).
 
     Parameters
     ----------
@@ -220,9 +222,26 @@ def plot_shapes(result: FoldResult, ax: Axes | None = None):
     ab = folded[[0, CENTRELINE_SUBDIVISIONS * (n // 2)]]
     ax.plot(ab[:, 0], ab[:, 1], ls="none", marker="o", ms=3.5, color=LOADING_COLOUR, zorder=3,
             gid="loading-points", label="loading points A, B")
+    touching = analysis.end_contacts(result)
+    if touching:
+        # outline vertex k sits CENTRELINE_SUBDIVISIONS per node interval along node_s
+        s_nodes = np.append(result.node_s, result.ring.length)
+        where = []
+        for c in touching:
+            arc = c.s[0] * result.ring.length
+            k = min(int(np.searchsorted(s_nodes, arc, side="right")) - 1, n - 1)
+            frac = (arc - s_nodes[k]) / (s_nodes[k + 1] - s_nodes[k])
+            where.append(folded[int(round(CENTRELINE_SUBDIVISIONS * (k + frac))) % (len(folded) - 1)])
+        where = np.array(where)
+        ax.plot(where[:, 0], where[:, 1], ls="none", marker="x", ms=4.0, mew=0.9, color="k", zorder=4,
+                gid="touching", label=f"strands touch ({len(touching)})")
     shape = analysis.folded_shape(result)
-    loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
-    ax.set_title(f"{loops}, packing ratio {shape.packing_ratio:.3f}", fontsize="medium")
+    if shape.planarity > analysis.PLANAR_TOLERANCE:
+        # no plane to count loops or measure a packing ratio in (as the summary says)
+        ax.set_title(f"not flat (planarity {shape.planarity:.2f}): no loop count", fontsize="medium")
+    else:
+        loops = f"{shape.loops} loop" + ("" if shape.loops == 1 else "s")
+        ax.set_title(f"{loops}, packing ratio {shape.packing_ratio:.3f}", fontsize="medium")
     frame_shapes(ax, [deployed, folded])
     ax.legend(fontsize="small", frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncols=2)
     if owned:
