@@ -54,7 +54,7 @@ def test_build_has_no_warnings(built_site):
     "theory/index.html", "theory/conventions.html", "theory/models.html", "theory/quantities.html",
     "theory/source_study.html",
     "howto/index.html", "howto/fold.html", "howto/states.html", "howto/study.html", "howto/sweep.html",
-    "howto/fe.html", "howto/serve.html",
+    "howto/fe.html", "howto/serve.html", "figure_style.html",
     "api/index.html", "api/modules.html",
 ])
 def test_key_pages_exist(built_site, page):
@@ -107,3 +107,15 @@ def test_gallery_prints_computed_values(built_site):
     circle = (html / "auto_examples" / "plot_circle_three_loops.html").read_text()
     m = re.search(r"packing ratio = (0\.\d+), 1/9 = 0\.11111", circle)
     assert m and abs(float(m.group(1)) - 1 / 9) < 1e-3  # the circle's exact packing ratio (rod mesh error ~1e-5)
+
+
+@pytest.mark.slow
+def test_figure_style_page_shows_every_before_image_beside_one_drawn_by_the_build(built_site):
+    html = built_site
+    page = (html / "figure_style.html").read_text()
+    before = sorted((DOCS / "_static" / "figures" / "before").glob("fold-*.png")) + \
+        sorted((DOCS / "_static" / "figures" / "before").glob("study-hexagon-[!a]*.png"))
+    for image in before:
+        assert image.name in page, f"{image.name} is not shown"
+    drawn = sorted((html / "_images").glob("sphx_glr_plot_figure_style_0*.png"))
+    assert len(drawn) == len(before) and all(p.name in page for p in drawn)
