@@ -111,7 +111,7 @@ def test_gallery_prints_computed_values(built_site):
 
 @pytest.mark.slow
 def test_figure_style_page_shows_every_before_image_beside_one_drawn_by_the_build(built_site):
-    html = built_site
+    html, _ = built_site
     page = (html / "figure_style.html").read_text()
     before = sorted((DOCS / "_static" / "figures" / "before").glob("fold-*.png")) + \
         sorted((DOCS / "_static" / "figures" / "before").glob("study-hexagon-[!a]*.png"))
