@@ -104,6 +104,12 @@ def test_atlas_runs_resumes_and_writes_its_store(tmp_path):
         assert ds.sizes["curvature"] == 3 and list(ds["stable_count"].values) == [n for _, n in doc["stable_counts"]]
         energies = ds["energy_bar"].values
         families = ds["family"].values
+        # every variable is named (CF long_name), the dimensionless ones with units "1", and
+        # the store says what made it
+        assert all("long_name" in ds[v].attrs for v in list(ds.data_vars) + ["curvature"])
+        assert ds["energy_bar"].attrs["units"] == "1" and "units" not in ds["loops"].attrs
+        made = json.loads(ds.attrs["provenance"])
+        assert made["inputs"]["curvatures"] == pytest.approx([-1.0, 0.0, 1.0]) and "atlas" in made["command_line"]
     # the deployed ring (U = 0) is one family across the three curvatures
     deployed = {int(families[i, j]) for i in range(3) for j in range(energies.shape[1]) if energies[i, j] < 1e-9}
     assert len(deployed) == 1

@@ -33,6 +33,7 @@ from .._version import __version__
 from ..files import write_text_atomic
 from ..io import json_ready, spec_key
 from ..limits import short_repr
+from ..provenance import netcdf_attributes, provenance
 from ..results import Model
 from ..sweep.evaluate import design_specs
 from ..sweep.runner import Backend, check_backend, run_journaled, store_lock
@@ -256,17 +257,27 @@ class Atlas:
                         "lowest_eigenvalue": "of the free ring's Hessian, rigid motions removed, length metric "
                                              "(NaN: the model has none)",
                         "loops": "|turning number| (-1: not planar)", "family": "the state's family (-1: none)"}
-        data = {k: (dims, v, {"description": descriptions[k]}) for k, v in arrays.items()}
-        data["stability"] = (dims, stability.astype(str), {"description": "stable | unstable | undecided ('' none)"})
-        data["model"] = (dims, model.astype(str), {"description": "the model whose stability is reported"})
+        names = {"energy_bar": "normalized strain energy of the state", "turning_number": "turning number",
+                 "packing_ratio": "packing ratio", "lowest_eigenvalue": "lowest eigenvalue of the free ring's Hessian",
+                 "loops": "number of loops", "family": "family index"}
+        # dimensionless quantities: CF units "1"; indices and counts carry none
+        data = {k: (dims, v, {"long_name": names[k], "description": descriptions[k],
+                              **({} if k in ("loops", "family") else {"units": "1"})})
+                for k, v in arrays.items()}
+        data["stability"] = (dims, stability.astype(str), {"long_name": "stability of the state",
+                                                           "description": "stable | unstable | undecided ('' none)"})
+        data["model"] = (dims, model.astype(str), {"long_name": "model",
+                                                   "description": "the model whose stability is reported"})
         data["stable_count"] = (("curvature",), np.array([sum(1 for s in st if s.stability is Stability.STABLE)
                                                           for st in self.states], dtype=np.int32),
-                                {"description": "stable states at this curvature"})
+                                {"long_name": "number of stable states", "description": "stable states at this "
+                                                                                        "curvature"})
         attrs = {"title": self.title, "ringfold_version": __version__, "template": json.dumps(self.template),
                  "families": json.dumps(self.to_dict()["families"]), "notes": "\n".join(self.notes),
-                 "Conventions": "CF-1.8"}
+                 "Conventions": "CF-1.8",
+                 **netcdf_attributes(provenance({"template": self.template, "curvatures": list(self.curvatures)}))}
         return xr.Dataset(data, coords={"curvature": ("curvature", np.asarray(self.curvatures, dtype=float),
-                                                      {"long_name": "side curvature c = R0 / Rn"}),
+                                                      {"long_name": "side curvature c = R0 / Rn", "units": "1"}),
                                         "slot": np.arange(slots)}, attrs=attrs)
 
 
