@@ -214,12 +214,9 @@ def _moment_tolerance(result: FoldResult) -> float:
     return 1e-6 * max(1.0, float(np.max(np.abs(p.moment_bar)))) if len(p) else 1e-6
 
 
-def zero_crossings(result: FoldResult) -> list[tuple[float, int]]:
-    """Zero crossings of ``M_bar`` strictly inside the path, as ``(theta, direction)``.
-
-    ``direction`` is ``+1`` when the moment rises through zero along the path, ``-1``
-    when it falls. The flat start and a zero moment at the very end are not crossings.
-    """
+def _crossings(result: FoldResult) -> list[tuple[int, float, int]]:
+    """Zero crossings of ``M_bar`` strictly inside the path: ``(interval i, fraction u,
+    direction along the path)``."""
     p = result.path
     tol = _moment_tolerance(result)
     out = []
@@ -232,28 +229,40 @@ def zero_crossings(result: FoldResult) -> list[tuple[float, int]]:
             continue
         if (a > 0.0 >= b) or (a < 0.0 <= b):
             h = p.arclength[i + 1] - p.arclength[i]
-            u = hermite_root(a, b, p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h)
-            th, _, _ = _interp_at(result, i, u)
-            out.append((th, 1 if b > a else -1))
+            out.append((i, hermite_root(a, b, p.dmoment_ds[i] * h, p.dmoment_ds[i + 1] * h), 1 if b > a else -1))
     return out
+
+
+def zero_crossings(result: FoldResult) -> list[tuple[float, int]]:
+    """Zero crossings of ``M_bar`` strictly inside the path, as ``(theta, direction)``.
+
+    ``direction`` is ``+1`` when the moment rises through zero along the path, ``-1``
+    when it falls. The flat start and a zero moment at the very end are not crossings.
+    """
+    return [(_interp_at(result, i, u)[0], direction) for i, u, direction in _crossings(result)]
 
 
 def unloaded_equilibria(result: FoldResult) -> list[Equilibrium]:
     """Equilibria without load along the path: the flat start, zero crossings, the end.
 
-    A crossing where the moment rises through zero is a local energy minimum (stable);
-    one where it falls is a maximum (the barrier). The end of the path counts when the
-    moment vanishes there; it is stable when the energy falls into it.
+    A crossing where the moment rises through zero with ``theta`` is a local energy
+    minimum (stable); one where it falls is a maximum (the barrier); the energy is the
+    path's Hermite interpolant at the crossing (a path that turns back in ``theta`` is
+    followed along its arclength, not looked up by angle). The end of the path counts
+    when the moment vanishes there; it is stable when the energy falls into it.
     """
     p = result.path
     if len(p) == 0:
         return []
     tol = _moment_tolerance(result)
     eqs = [Equilibrium(float(p.theta[0]), float(p.energy_bar[0]), True)]
-    for th, direction in zero_crossings(result):
-        i = min(int(np.searchsorted(p.theta, th)), len(p) - 1)
-        U = float(np.interp(th, p.theta[max(i - 1, 0):i + 1], p.energy_bar[max(i - 1, 0):i + 1])) if i > 0 else float(p.energy_bar[0])
-        eqs.append(Equilibrium(th, U, direction > 0))
+    for i, u, direction in _crossings(result):
+        th, _, U = _interp_at(result, i, u)
+        # stable under angle control where M rises with theta: along a stretch of the path
+        # that runs back in theta (between two folds) a moment rising along the path falls
+        # with theta
+        backwards = p.theta[i + 1] < p.theta[i]
+        eqs.append(Equilibrium(th, U, (direction > 0) != backwards))
     # the moment at the end vanishes to the discretization error of the model (the
     # full-ring model leaves ~1e-6 of the peak); 1e-3 of the peak separates that from a
     # ring still held by a moment

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 import ringfold.analysis as analysis
@@ -41,3 +42,31 @@ def test_the_circles_symmetric_fold_passes_through_itself_at_every_step_the_inve
     inverts = summarize(fold(PolygonRing(6, 3.0), **kw))
     assert inverts.state is FoldState.INVERTS
     assert inverts.extra["passes_through_itself"] is False and inverts.extra["passages"] == []
+
+
+def test_an_equilibrium_on_a_stretch_that_runs_back_in_theta_is_read_along_the_path():
+    """A path with two folds in theta: theta(s) = s - 3 s^2 / 4 + s^3 / 6 runs back on
+    1 < s < 2. M(s) = s - 3/2 vanishes at s = 3/2 (theta = 3/8), rising along the path but
+    falling with theta there: an unstable state, whose energy is U(3/2) of the path
+    (dU/ds = 4 M dtheta/ds), not the energy where the first stretch passes theta = 3/8."""
+    from ringfold.results import FoldPath
+
+    s = np.linspace(0.0, 3.0, 61)
+    theta = s - 0.75 * s**2 + s**3 / 6
+    dtheta = 1.0 - 1.5 * s + 0.5 * s**2
+    M, dM = s - 1.5, np.ones_like(s)
+
+    def energy(x):  # integral of 4 (x - 3/2)(1 - 3x/2 + x^2/2) dx from 0
+        return 4.0 * (x**4 / 8 - 0.75 * x**3 + 1.625 * x**2 - 1.5 * x)
+
+    U, dU = energy(s), 4.0 * M * dtheta
+    real = fold(PolygonRing(6, -1.8))
+    n = len(s)
+    path = FoldPath(theta=theta, moment_bar=M, energy_bar=U, dtheta_ds=dtheta, dmoment_ds=dM, denergy_ds=dU,
+                    arclength=s, stability_parity=np.ones(n), residual_norm=np.zeros(n), frame_error=np.zeros(n),
+                    iterations=np.zeros(n, dtype=int))
+    crossings = [e for e in analysis.unloaded_equilibria(replace(real, path=path))[1:]]
+    assert len(crossings) == 1
+    (e,) = crossings
+    assert abs(e.theta - 0.375) < 1e-9 and not e.stable
+    assert abs(e.energy_bar - energy(1.5)) < 1e-6
