@@ -70,3 +70,14 @@ def test_an_equilibrium_on_a_stretch_that_runs_back_in_theta_is_read_along_the_p
     (e,) = crossings
     assert abs(e.theta - 0.375) < 1e-9 and not e.stable
     assert abs(e.energy_bar - energy(1.5)) < 1e-6
+
+
+def test_the_saddle_energy_of_the_default_path_matches_a_refined_path():
+    """The saddle's energy is the path's Hermite interpolant at the zero of M: on the
+    default 66-point path of the concave hexagon it agrees with a path of 30 times smaller
+    steps to 1e-5 relative (measured 8e-7; a straight line between path points was 3e-4
+    off)."""
+    coarse = summarize(fold(PolygonRing(6, -1.8))).saddle_energy
+    fine = summarize(fold(PolygonRing(6, -1.8),
+                          continuation=ContinuationSettings(max_step=0.015, max_lam_step=0.015))).saddle_energy
+    assert abs(coarse - fine) < 1e-5 * fine

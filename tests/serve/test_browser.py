@@ -88,9 +88,14 @@ class Session:
     def assert_clean(self, expected_failures: tuple[str, ...] = ()) -> None:
         """No console error but the failed loads of ``expected_failures`` (URL paths the test
         made fail on purpose: Chromium logs every 4xx answer), and no request off this server."""
+        # a live request that a newer one superseded is answered 409 by design (how often
+        # depends on the machine's speed: a slow fold is superseded more often)
+        superseded = ("api/fold", "api/results/")
         unexpected = [(text, url) for text, url in self.errors
                       if not (text.startswith("Failed to load resource: the server responded with a status of 4")
-                              and any(url.startswith(self.origin + path.lstrip("/")) for path in expected_failures))]
+                              and any(url.startswith(self.origin + path.lstrip("/")) for path in expected_failures))
+                      and not (text.endswith("status of 409 (Conflict)")
+                               and url.startswith(tuple(self.origin + p for p in superseded)))]
         assert unexpected == []
         foreign = [u for u in self.requests if not u.startswith((self.origin, "data:", "blob:"))]
         assert foreign == []
