@@ -20,7 +20,15 @@ def test_every_case_is_in_the_table(rows):
     assert {"8-gon c=-2.87", "8-gon c=-1.94", "8-gon c=0", "8-gon c=2", "8-gon c=3.63"} <= cases
     # the two listed extremes beyond this package's range are clamped, and say so
     notes = {r.case: r.note for r in rows if r.note}
-    assert "ran c = -2.0944" in notes["6-gon c=-2.1"] and "ran c = 3.6131" in notes["8-gon c=3.63"]
+    assert "c = -2.094395" in notes["6-gon c=-2.1"] and "c = 3.613" in notes["8-gon c=3.63"]
+    # the printed value that was run is itself admissible (it can be typed back)
+    import re
+
+    from ringfold.geometry import admissible_curvature_range
+    for case, sides in (("6-gon c=-2.1", 6), ("8-gon c=3.63", 8)):
+        printed = float(re.search(r"ran the limit, c = (-?[0-9.]+)", notes[case]).group(1))
+        low, high = admissible_curvature_range(sides)
+        assert low <= printed <= high and min(printed - low, high - printed) < 1e-6
 
 
 def test_exact_references_agree(rows):

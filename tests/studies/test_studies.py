@@ -56,7 +56,8 @@ def test_single_layer_studies_are_the_spec_table_with_clamped_extremes():
             clamped = not (low <= case.listed_curvature <= high)
             assert bool(case.note) == clamped
             if clamped:
-                assert f"{case.listed_curvature:g}" in case.note and f"{expected:.4f}" in case.note
+                printed = float(case.note.rsplit("c = ", 1)[1].split()[0])
+                assert f"{case.listed_curvature:g}" in case.note and abs(printed - expected) < 1e-6
             assert dict(case.reported) == REPORTED_FE.get((sides, case.listed_curvature), {})
     hexagon = builtin_study("hexagon")
     assert hexagon.case("c = -2.1").curvature == pytest.approx(-2 * math.pi / 3)

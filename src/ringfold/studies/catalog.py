@@ -8,6 +8,7 @@ note saying so; the studies carry that note.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from ..geometry import SizeConvention, admissible_curvature_range, format_range
@@ -52,9 +53,11 @@ def clamp_to_admissible(sides: int, curvature: float, size: SizeConvention) -> t
     """The curvature to run and a note when the listed one had to be clamped."""
     low, high = admissible_curvature_range(sides, size)
     if curvature < low:
-        return low, f"listed c = {curvature:g} is below this package's limit; ran c = {low:.4f}"
+        return low, (f"listed c = {curvature:g} is below this package's limit; ran the limit, c = "
+                     f"{math.ceil(low * 1e6) / 1e6:.6f} (rounded inward)")
     if curvature > high:
-        return high, f"listed c = {curvature:g} is above this package's limit; ran c = {high:.4f}"
+        return high, (f"listed c = {curvature:g} is above this package's limit; ran the limit, c = "
+                      f"{math.floor(high * 1e6) / 1e6:.6f} (rounded inward)")
     return curvature, ""
 
 
