@@ -24,6 +24,7 @@ from .serve import serve
 from .states import atlas, branches, states
 from .study import export, study
 from .sweep import design_map, inverse, sweep
+from .template import template
 
 __all__ = ["main"]
 
@@ -49,6 +50,6 @@ def main() -> None:
 
 
 for _command in (fold, range_, validate, states, branches, atlas, fe, compare, study, export, sweep, inverse,
-                 design_map, serve):
+                 design_map, serve, template):
     main.add_command(_command)
 

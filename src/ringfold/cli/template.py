@@ -1,0 +1,41 @@
+"""``ringfold template``: the deployed ring drawn 1:1 to build it (SVG, DXF, PDF)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .build import build_specs, given_options
+from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
+
+__all__ = ["template"]
+
+FORMATS = ("svg", "dxf", "pdf")
+
+
+@click.command()
+@ring_family_options
+@click.option("--out", "out_dir", type=OUTPUT_FOLDER, default=None,
+              help="Folder for the templates [default: ringfold-out/<ring>-template/].")
+@click.option("--format", "formats", type=click.Choice(FORMATS), multiple=True,
+              help="Formats to write; repeatable [default: all three].")
+def template(out_dir, formats, **ring_options):
+    """Draw the deployed ring 1:1 (mm) with its loading points, the joint and a scale bar.
+
+    SVG and DXF hold the centreline as exact arcs and lines (for a laser cutter or a CAD
+    program); the PDF is a page of the ring's size (print at 100 %). The joint where the
+    strip's ends meet is marked at s = L/4, midway between the loading corners.
+
+    Example: ringfold template --polygon 6 --curvature -1.8
+    """
+    ring, _, _ = build_specs(pop_ring_values(ring_options), given_options())
+    from ..plotting.template import write_template_pdf
+    from ..specs import design_label
+    from ..template import write_dxf, write_svg
+
+    out = Path(out_dir) if out_dir is not None else Path("ringfold-out") / f"{design_label(ring)}-template"
+    writers = {"svg": write_svg, "dxf": write_dxf, "pdf": write_template_pdf}
+    written = [writers[f](ring, out / f"template.{f}") for f in (formats or FORMATS)]
+    click.echo(f"{ring.description}: centreline {ring.length * 1e3:.3f} mm, enclosed area {ring.area * 1e6:.1f} mm^2")
+    click.echo(f"written to {out}/ ({', '.join(p.name for p in written)})")
