@@ -483,7 +483,8 @@ def _cyclic_gap(a: int, b: int, n: int) -> int:
     return min(abs(a - b), n - abs(a - b))
 
 
-def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVISIONS) -> FoldSummary:
+def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVISIONS,
+              passages: bool = True) -> FoldSummary:
     """All SPEC 4 answers for one fold (``outline_subdivisions``: see :func:`folded_shape`).
 
     Every quantity is computed from a path that supports it, or ``None`` with the reason
@@ -493,6 +494,8 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
     (:func:`path_passages`): a model without contact allows it, a real strip does not;
     the classification is the model's (the source study's 3D finite elements, with
     contact, reach the same multi-loop states where the rod passes through itself).
+    ``passages=False`` skips that search (a sweep stores neither): both are then ``None``
+    with the reason.
     """
     p = result.path
     ring = result.ring
@@ -524,7 +527,9 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
     stable = [e for e in eqs if e.stable]
     unstable = [e for e in eqs if not e.stable]
     shape_end = folded_shape(result, outline_subdivisions=outline_subdivisions) if reached_pi else None
-    crossings = path_passages(result)
+    crossings = path_passages(result) if passages else None
+    if crossings is None:
+        unsupported(("passes_through_itself", "passages"), "not looked for (summarize(..., passages=False))")
     folded_names = ("loops", "packing_ratio", "straight_sides", "self_intersecting", "energy_at_pi",
                     "side_curvature_ratio", "planarity", "turning_number")
     if shape_end is None:
@@ -610,8 +615,9 @@ def summarize(result: FoldResult, *, outline_subdivisions: int = OUTLINE_SUBDIVI
             "planarity": shape_end.planarity if shape_end else None,
             "turning_number": shape_end.turning_number if flat else None,
             **({"state_reason": state_reason} if state_reason else {}),
-            "passes_through_itself": bool(crossings),
-            "passages": [{"theta": c.theta, "s_over_length": list(c.s), "segments": c.segments} for c in crossings],
+            "passes_through_itself": None if crossings is None else bool(crossings),
+            "passages": None if crossings is None else [{"theta": c.theta, "s_over_length": list(c.s),
+                                                         "segments": c.segments} for c in crossings],
         },
         null_reasons=nulls,
     )

@@ -1002,9 +1002,9 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         touch = _PASSAGE_TOUCH_RTOL * seg
         # the signed volume is a cubic in tau: its coefficients from four samples, then
         # its signs on a fine grid (a sample where the strands touch takes no side)
-        raw = np.array([_triple(P0, D, i, j, np.full(len(i), tau))[0] for tau in _PASSAGE_FIT_AT])
-        coef = _PASSAGE_FIT @ raw  # rows: tau^0 .. tau^3
-        _, _, a, _, b = _triple(P0, D, i, j, np.full(len(i), 0.5))
+        samples = [_triple(P0, D, i, j, np.full(len(i), tau)) for tau in _PASSAGE_FIT_AT]
+        coef = _PASSAGE_FIT @ np.array([sample[0] for sample in samples])  # rows: tau^0 .. tau^3
+        _, _, a, _, b = samples[0]  # segment lengths at the start of the motion set the scale
         scale = touch * np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
         grid = _PASSAGE_GRID[:, None]
         vol = coef[0] + grid * (coef[1] + grid * (coef[2] + grid * coef[3]))

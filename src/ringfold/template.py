@@ -23,6 +23,7 @@ import numpy as np
 
 from .files import atomic_path
 from .geometry import Ring
+from .units import MM
 
 __all__ = ["SCALE_BAR_MM", "TemplatePiece", "template_marks", "template_pieces", "write_dxf", "write_svg"]
 
@@ -35,7 +36,6 @@ LOADING_MARK_MM = 2.0
 #: Length of the tick across the strip that marks the joint (mm).
 JOINT_TICK_MM = 8.0
 
-_MM = 1e3
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,23 @@ class TemplatePiece:
         """Arc length (mm)."""
         return abs(self.turning / self.curvature) if self.curvature else abs(self.end - self.start)
 
+    @property
+    def tangent(self) -> complex:
+        """Unit tangent at the start (the chord turns half the piece's turning)."""
+        chord = self.end - self.start
+        return chord / abs(chord) * complex(np.exp(-0.5j * self.turning))
+
+    @property
+    def centre(self) -> complex:
+        """Centre of an arc (to the left of the tangent for a counterclockwise one; mm)."""
+        return self.start + 1j * self.tangent / self.curvature
+
+
+def _uv(ring: Ring, s) -> np.ndarray:
+    """Deployed positions at arc lengths ``s`` (m) as ``u + i v`` in mm (the ring's plane)."""
+    p = ring.positions(np.atleast_1d(s))
+    return (p[:, 1] + 1j * p[:, 2]) / MM
+
 
 def template_pieces(ring: Ring) -> tuple[TemplatePiece, ...]:
     """The deployed centreline of ``ring`` as exact arcs and lines, in mm, from corner ``A``
@@ -66,11 +83,9 @@ def template_pieces(ring: Ring) -> tuple[TemplatePiece, ...]:
     for seg in ring.segments:
         if seg.length > 0.0:
             parts = max(1, math.ceil(abs(seg.turning) / (0.5 * math.pi) - 1e-12))
-            s = s0 + seg.length * np.arange(parts + 1) / parts
-            p = ring.positions(s)
-            uv = (p[:, 1] + 1j * p[:, 2]) * _MM
+            uv = _uv(ring, s0 + seg.length * np.arange(parts + 1) / parts)
             for k in range(parts):
-                out.append(TemplatePiece(start=complex(uv[k]), end=complex(uv[k + 1]), curvature=seg.curvature / _MM,
+                out.append(TemplatePiece(start=complex(uv[k]), end=complex(uv[k + 1]), curvature=seg.curvature * MM,
                                          turning=seg.turning / parts))
         s0 += seg.length
     return tuple(out)
@@ -79,16 +94,12 @@ def template_pieces(ring: Ring) -> tuple[TemplatePiece, ...]:
 def template_marks(ring: Ring) -> dict:
     """Where the marks go (mm, ``u + i v``): the loading points, the joint and its tick
     direction (a unit normal to the strip there)."""
-    def uv(s):
-        p = ring.positions(np.atleast_1d(s))[0]
-        return complex(p[1] * _MM, p[2] * _MM)
-
-    loading = [uv(lp.s) for lp in ring.loading_points]
     s_joint = 0.25 * ring.length
     ds = 1e-6 * ring.length
-    tangent = uv(s_joint + ds) - uv(s_joint - ds)
-    normal = 1j * tangent / abs(tangent)
-    return {"loading": loading, "joint": uv(s_joint), "joint_normal": normal}
+    before, joint, after = _uv(ring, [s_joint - ds, s_joint, s_joint + ds])
+    tangent = after - before
+    return {"loading": list(_uv(ring, [lp.s for lp in ring.loading_points])), "joint": complex(joint),
+            "joint_normal": complex(1j * tangent / abs(tangent))}
 
 
 def _extent(pieces, marks) -> tuple[float, float, float, float]:
@@ -96,21 +107,12 @@ def _extent(pieces, marks) -> tuple[float, float, float, float]:
     # arcs can bulge past their end points: include their extreme points on the circle
     for p in pieces:
         if p.curvature:
-            r = 1.0 / p.curvature
-            centre = p.start + 1j * r * _tangent_at_start(p)
+            centre, r = p.centre, abs(1.0 / p.curvature)
             angle0 = float(np.angle(p.start - centre))
-            for k in range(4):
-                if _on_arc(angle0, p.turning, 0.5 * math.pi * k):
-                    pts.append(centre + abs(r) * 1j ** k)
+            pts += [centre + r * 1j ** k for k in range(4) if _on_arc(angle0, p.turning, 0.5 * math.pi * k)]
     u = [z.real for z in pts]
     v = [z.imag for z in pts]
     return min(u), max(u), min(v), max(v)
-
-
-def _tangent_at_start(p: TemplatePiece) -> complex:
-    """Unit tangent at the start of an arc from its chord: the chord turns half the arc."""
-    chord = p.end - p.start
-    return chord / abs(chord) * np.exp(-0.5j * p.turning)
 
 
 def _on_arc(angle0: float, turning: float, angle: float) -> bool:

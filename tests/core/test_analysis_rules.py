@@ -81,3 +81,14 @@ def test_the_saddle_energy_of_the_default_path_matches_a_refined_path():
     fine = summarize(fold(PolygonRing(6, -1.8),
                           continuation=ContinuationSettings(max_step=0.015, max_lam_step=0.015))).saddle_energy
     assert abs(coarse - fine) < 1e-5 * fine
+
+
+def test_a_summary_without_the_passage_search_says_why_it_has_none():
+    result = fold(CircleRing())
+    off = summarize(result, passages=False)
+    assert off.extra["passes_through_itself"] is None and off.extra["passages"] is None
+    assert "not looked for" in off.null_reasons["passes_through_itself"]
+    on = summarize(result)
+    assert on.extra["passes_through_itself"] is True
+    # everything else is the same summary
+    assert off.to_dict()["packing_ratio"] == on.to_dict()["packing_ratio"] and off.state is on.state

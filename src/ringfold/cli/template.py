@@ -8,6 +8,7 @@ import click
 
 from .build import build_specs, given_options
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
+from .output import DEFAULT_ROOT, prepare_output_folder
 
 __all__ = ["template"]
 
@@ -34,7 +35,8 @@ def template(out_dir, formats, **ring_options):
     from ..specs import design_label
     from ..template import write_dxf, write_svg
 
-    out = Path(out_dir) if out_dir is not None else Path("ringfold-out") / f"{design_label(ring)}-template"
+    out = Path(out_dir) if out_dir is not None else DEFAULT_ROOT / f"{design_label(ring)}-template"
+    prepare_output_folder(out)
     writers = {"svg": write_svg, "dxf": write_dxf, "pdf": write_template_pdf}
     written = [writers[f](ring, out / f"template.{f}") for f in (formats or FORMATS)]
     click.echo(f"{ring.description}: centreline {ring.length * 1e3:.3f} mm, enclosed area {ring.area * 1e6:.1f} mm^2")

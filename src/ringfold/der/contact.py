@@ -392,6 +392,16 @@ def _pair_vectors(X, Q, j, jn, k, kn, vec, J):
 
 
 @njit(cache=True)
+def _point_line_inputs(PL, p, z, y):
+    """The seven inputs ``y = PL[p] z`` of point-line primitive ``p`` (:func:`_point_line_maps`)."""
+    for i in range(7):
+        acc = 0.0
+        for kk in range(_NZ):
+            acc += PL[p, i, kk] * z[kk]
+        y[i] = acc
+
+
+@njit(cache=True)
 def _dots(vec, z):
     for i in range(_NZ):
         u = vec[_ZU[i]]
@@ -440,11 +450,7 @@ def _pair_value(z, prm, invf, PL, y, wd, we):
                     active = True
     # point-line primitives, always on: end points and midpoints against the other line
     for p in range(6):
-        for i in range(7):
-            acc = 0.0
-            for kk in range(_NZ):
-                acc += PL[p, i, kk] * z[kk]
-            y[i] = acc
+        _point_line_inputs(PL, p, z, y)
         rho = y[1] / y[2]
         e = _PLINE[p]
         w, _, _ = _window(rho, wd[e, 0], wd[e, 1])
@@ -529,11 +535,7 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
     pp, pv, vv, peA, veA, peB, veB, ivv, rho, q1, q2, q3, Pq, uAq, uBq, gq = range(16)
     any_active = False
     for p in range(6):
-        for i in range(7):
-            acc = 0.0
-            for kk in range(_NZ):
-                acc += PL[p, i, kk] * z[kk]
-            y[i] = acc
+        _point_line_inputs(PL, p, z, y)
         rho0 = y[1] / y[2]
         e = _PLINE[p]
         w0, w1, w2 = _window(rho0, wd[e, 0], wd[e, 1])

@@ -31,12 +31,8 @@ def write_template_pdf(ring: Ring, path: str | Path, *, margin_mm: float = 10.0)
     for p in pieces:
         n = max(2, math.ceil(abs(math.degrees(p.turning)) / 0.5) + 1)
         if p.curvature:
-            r = 1.0 / p.curvature
-            chord = p.end - p.start
-            t0 = chord / abs(chord) * np.exp(-0.5j * p.turning)
-            centre = p.start + 1j * r * t0
-            phi = np.angle(p.start - centre) + np.linspace(0.0, p.turning, n)
-            points.append(centre + abs(r) * np.exp(1j * phi))
+            phi = np.angle(p.start - p.centre) + np.linspace(0.0, p.turning, n)
+            points.append(p.centre + abs(1.0 / p.curvature) * np.exp(1j * phi))
         else:
             points.append(np.array([p.start, p.end]))
     line = np.concatenate(points)

@@ -263,17 +263,8 @@ class JobQueue:
         pool = job._pool = process_pool(1)
         s = job.specs
         try:
-            future = pool.submit(run_fold_job, (s.ring, s.section, s.material, s.loading, s.model, s.options),
-                                 block.name)
-            result = await asyncio.wrap_future(future)
-        except concurrent.futures.process.BrokenProcessPool:
-            if job.state is not JobState.CANCELLED:
-                job.state, job.message = JobState.FAILED, "the worker process died before the fold ended"
-            return
-        except Exception as exc:  # noqa: BLE001 - a fold's error is the job's outcome, shown to the page
-            job.state, job.message = JobState.FAILED, f"{type(exc).__name__}: {exc}"
-            log.info("job %s failed: %s", job.id, job.message)
-            return
+            ok, result = await _outcome(job, pool.submit(run_fold_job, (s.ring, s.section, s.material, s.loading,
+                                                                        s.model, s.options), block.name), "fold")
         finally:
             job._final_progress = read_progress(block)
             job._progress_block = None
@@ -281,7 +272,7 @@ class JobQueue:
             block.unlink()
             pool.shutdown(wait=False, cancel_futures=True)
             job._pool = None
-        if job.state is JobState.CANCELLED:
+        if not ok or job.state is JobState.CANCELLED:
             return
         self.cache.pin(StoredFold(job.key, job.specs, result, notes_of(result, job.nodes)))
         job.state, job.message = JobState.DONE, result.message
@@ -290,20 +281,11 @@ class JobQueue:
     async def _catalog(self, job: Job) -> None:
         pool = job._pool = process_pool(1)
         try:
-            future = pool.submit(run_states_job, job.specs.arguments())
-            payload = await asyncio.wrap_future(future)
-        except concurrent.futures.process.BrokenProcessPool:
-            if job.state is not JobState.CANCELLED:
-                job.state, job.message = JobState.FAILED, "the worker process died before the catalog was complete"
-            return
-        except Exception as exc:  # noqa: BLE001 - a catalog's error is the job's outcome, shown to the page
-            job.state, job.message = JobState.FAILED, f"{type(exc).__name__}: {exc}"
-            log.info("job %s failed: %s", job.id, job.message)
-            return
+            ok, payload = await _outcome(job, pool.submit(run_states_job, job.specs.arguments()), "catalog")
         finally:
             pool.shutdown(wait=False, cancel_futures=True)
             job._pool = None
-        if job.state is JobState.CANCELLED:
+        if not ok or job.state is JobState.CANCELLED:
             return
         self.cache.pin(StoredStates(job.key, job.specs, payload))
         stable = len(payload["stable"])
@@ -338,3 +320,18 @@ class JobQueue:
         tasks = [job._task for job in self._jobs.values() if job._task is not None and not job._task.done()]
         if tasks:
             await asyncio.wait(tasks, timeout=10.0)
+
+
+async def _outcome(job, future: concurrent.futures.Future, what: str) -> tuple[bool, object]:
+    """``(True, value)`` of a worker's ``future``, or ``(False, None)`` with ``job`` marked
+    failed: its worker died (unless the job was cancelled, which kills it) or the ``what``
+    (fold, catalog) raised, the error being the job's outcome shown to the page."""
+    try:
+        return True, await asyncio.wrap_future(future)
+    except concurrent.futures.process.BrokenProcessPool:
+        if job.state is not JobState.CANCELLED:
+            job.state, job.message = JobState.FAILED, f"the worker process died before the {what} ended"
+    except Exception as exc:  # noqa: BLE001 - reported on the job
+        job.state, job.message = JobState.FAILED, f"{type(exc).__name__}: {exc}"
+        log.info("job %s failed: %s", job.id, job.message)
+    return False, None

@@ -21,7 +21,8 @@ same quantities with the same functions except the filled area behind the packin
 nodes instead of ``summarize``'s cubic-Hermite resampling with 4 pieces per node interval
 (the area then carries the second-order error of the node chords: below 0.5 % of the
 packing ratio on the hexagons at the rod model's mesh, see the sweep tests). All other
-fields are ``summarize``'s (it is ``summarize(result, outline_subdivisions=1)``).
+fields are ``summarize``'s (it is ``summarize(result, outline_subdivisions=1, passages=False)``: the
+store has no passage fields).
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ def fast_summary(result, outline_subdivisions: int = 1) -> dict:
 
 
 def _flat_summary(result, outline_subdivisions: int) -> dict:
-    d = summarize(result, outline_subdivisions=outline_subdivisions).to_dict()
+    d = summarize(result, outline_subdivisions=outline_subdivisions, passages=False).to_dict()
     extra = d.pop("extra", {})
     out = {k: d[k] for k in _SUMMARY_KEYS if k in d}
     for k in ("side_curvature_ratio", "planarity", "turning_number"):
