@@ -85,6 +85,7 @@ def test_killed_study_leaves_no_workers_and_resumes_without_loss(slow_spec, tmp_
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()  # reap it and close its pipes: no warning leaks into the next test
     before = {p.name: p.read_bytes() for p in cache.glob("*.fold.npz")}
     time.sleep(2.0)
     assert {p.name for p in cache.glob("*.fold.npz")} == set(before), "files appeared after the kill"
@@ -113,6 +114,7 @@ def test_ctrl_c_stops_a_study_within_seconds_cleanly(slow_spec, tmp_path):
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()  # reap it and close its pipes: no warning leaks into the next test
     tally("cli", "clear error")
     assert elapsed < 10, f"Ctrl-C took {elapsed:.1f} s"
     assert proc.returncode == 130 and "interrupted" in stderr and "Traceback" not in stderr, stderr
@@ -136,6 +138,7 @@ def test_ctrl_c_stops_a_dask_sweep_without_tracebacks(tmp_path):
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()  # reap it and close its pipes: no warning leaks into the next test
     tally("cli", "clear error")
     assert proc.returncode == 130 and "interrupted" in stderr, stderr
     assert "Traceback" not in stderr and len(stderr) < 1500, stderr
