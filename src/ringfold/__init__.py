@@ -17,61 +17,33 @@ and data export, the specification builder, file I/O, :func:`fold` and the analy
 over the three models (:mod:`ringfold.rod`, :mod:`ringfold.der`, :mod:`ringfold.fe`,
 which never import each other), over the result types, and at the bottom geometry,
 section, rotations, the physics-free continuation engine and shape analysis.
+
+Names are loaded on first use (PEP 562), so ``import ringfold`` and the command line's
+``--help`` do not pay for numpy, scipy and numba until a name that needs them is used.
 """
 
-from ._version import __version__
-from .analysis import FoldState, FoldSummary, folded_shape, snapping_point, summarize, unloaded_equilibria, zero_crossings
-from .continuation import ContinuationSettings
-from .der.options import ContactOptions, DEROptions
-from .fe.options import FEOptions, ModelPart, TorsionCalibration
-from .fold import MODELS, ModelNotApplicable, applicable_models, check_applicable, fold
-from .geometry import (ArcChainRing, CircleRing, CoiledPolygonRing, CurvatureOutOfRange, PolygonRing, Ring,
-                       SizeConvention, admissible_curvature_range, eight_ring)
-from .results import Configuration, FoldPath, FoldResult, FoldStatus, Loading, Model
-from .rod.options import RodOptions, SymmetricEnd
-from .section import Material, Section, Stiffness
-from .specs import RingFamily, build_ring
+from __future__ import annotations
 
-__all__ = [
-    "MODELS",
-    "ArcChainRing",
-    "CircleRing",
-    "CoiledPolygonRing",
-    "Configuration",
-    "ContactOptions",
-    "ContinuationSettings",
-    "CurvatureOutOfRange",
-    "DEROptions",
-    "FEOptions",
-    "FoldPath",
-    "FoldResult",
-    "FoldState",
-    "FoldStatus",
-    "FoldSummary",
-    "Loading",
-    "Material",
-    "Model",
-    "ModelNotApplicable",
-    "ModelPart",
-    "PolygonRing",
-    "Ring",
-    "RingFamily",
-    "RodOptions",
-    "Section",
-    "SizeConvention",
-    "Stiffness",
-    "SymmetricEnd",
-    "TorsionCalibration",
-    "__version__",
-    "admissible_curvature_range",
-    "applicable_models",
-    "build_ring",
-    "check_applicable",
-    "eight_ring",
-    "fold",
-    "folded_shape",
-    "snapping_point",
-    "summarize",
-    "unloaded_equilibria",
-    "zero_crossings",
-]
+from ._lazy import lazy_package
+from ._version import __version__
+
+#: Every public name, with the module (below ``ringfold``) that defines it.
+_EXPORTS: dict[str, str] = {
+    **dict.fromkeys(("FoldState", "FoldSummary", "folded_shape", "snapping_point", "summarize",
+                     "unloaded_equilibria", "zero_crossings"), "analysis"),
+    "ContinuationSettings": "continuation",
+    **dict.fromkeys(("ContactOptions", "DEROptions"), "der.options"),
+    **dict.fromkeys(("FEOptions", "ModelPart", "TorsionCalibration"), "fe.options"),
+    **dict.fromkeys(("MODELS", "ModelNotApplicable", "applicable_models", "check_applicable", "fold"), "fold"),
+    **dict.fromkeys(("ArcChainRing", "CircleRing", "CoiledPolygonRing", "CurvatureOutOfRange", "PolygonRing",
+                     "Ring", "SizeConvention", "admissible_curvature_range", "eight_ring"), "geometry"),
+    **dict.fromkeys(("Configuration", "FoldPath", "FoldResult", "FoldStatus", "Loading", "Model"), "results"),
+    **dict.fromkeys(("RodOptions", "SymmetricEnd"), "rod.options"),
+    **dict.fromkeys(("Material", "Section", "Stiffness"), "section"),
+    **dict.fromkeys(("RingFamily", "build_ring"), "specs"),
+}
+
+__all__ = sorted([*_EXPORTS, "__version__"])
+
+
+__getattr__, __dir__ = lazy_package(__name__, _EXPORTS)

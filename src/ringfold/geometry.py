@@ -26,8 +26,9 @@ from functools import cached_property
 
 import numpy as np
 
-from .limits import (MAX_CHAIN_PIECES, MAX_TOTAL_TURNS, as_number, check_in_range, check_length, refuse_enum_value,
-                     short_repr)
+from .conventions import SizeConvention
+from .limits import (LAYER_COUNTS, MAX_CHAIN_PIECES, MAX_TOTAL_TURNS, as_number, check_in_range, check_length,
+                     format_range, short_repr)
 
 __all__ = [
     "ArcChainRing",
@@ -43,26 +44,6 @@ __all__ = [
     "admissible_curvature_range",
     "eight_ring",
 ]
-
-
-class SizeConvention(enum.Enum):
-    """How a curved polygon is sized from ``R0`` (SPEC section 1).
-
-    ``LENGTH``: each side keeps the straight reference side length ``2 R0 sin(pi/n)``.
-    ``CIRCUMRADIUS``: the outermost points of the sharp-cornered polygon lie on the circle
-    of radius ``R0`` (vertices for concave and slightly convex sides, side midpoints once
-    they bulge beyond the vertices). ``SOURCE`` (default): ``LENGTH`` for concave sides,
-    ``CIRCUMRADIUS`` for convex ones; continuous at ``c = 0``.
-
-    In every convention a corner arc of radius ``rc`` is inserted at each vertex and turns
-    the tangent by whatever the vertex needs; sides are never trimmed.
-    """
-
-    _missing_ = classmethod(refuse_enum_value)
-
-    LENGTH = "length"
-    CIRCUMRADIUS = "circumradius"
-    SOURCE = "source"
 
 
 class SegmentKind(enum.Enum):
@@ -387,12 +368,6 @@ def _side_length(n: int, c: float, R0: float, size: SizeConvention) -> float:
     return _side_length_circumradius(n, c, R0)
 
 
-def format_range(low: float, high: float, digits: int = 4) -> str:
-    """``[low, high]`` printed with ``digits`` decimals, rounded inward: every printed value is admissible."""
-    scale = 10.0 ** digits
-    return f"[{math.ceil(low * scale) / scale:.{digits}f}, {math.floor(high * scale) / scale:.{digits}f}]"
-
-
 def admissible_curvature_range(sides: int, size: SizeConvention = SizeConvention.SOURCE) -> tuple[float, float]:
     """Range of normalized side curvature ``c = R0/Rn`` for a regular ``sides``-gon.
 
@@ -568,9 +543,6 @@ def _layer_offset(s, length: float, layers: int, gap: float) -> np.ndarray:
 
 
 #: Layer counts the package can load (SPEC 2: corner A of every layer; defined for two).
-LAYER_COUNTS = (1, 2)
-
-
 def _check_layers(layers) -> int:
     integral = isinstance(layers, (int, np.integer)) and not isinstance(layers, bool)
     if not integral or int(layers) not in LAYER_COUNTS:

@@ -131,3 +131,13 @@ def refuse_enum_value(cls, value):
     """``_missing_`` of the package's enums: a :class:`ValueError` that lists the allowed values."""
     raise ValueError(f"{short_repr(value)} is not a valid {cls.__name__}; allowed: "
                      f"{', '.join(str(member.value) for member in cls)}")
+
+
+#: Layer counts a coiled polygon ring may have (each layer is loaded at its corner A).
+LAYER_COUNTS = (1, 2)
+
+
+def format_range(low: float, high: float, digits: int = 4) -> str:
+    """``[low, high]`` printed with ``digits`` decimals, rounded inward: every printed value is admissible."""
+    scale = 10.0 ** digits
+    return f"[{math.ceil(low * scale) / scale:.{digits}f}, {math.floor(high * scale) / scale:.{digits}f}]"

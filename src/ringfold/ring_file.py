@@ -23,11 +23,10 @@ starts at the first loading point), for example a stadium loaded at the middles 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-
-import jsonschema
 
 from .geometry import ArcChainRing, LoadingPoint, Segment, SegmentKind
 from .limits import MAX_CHAIN_PIECES, parse_json, read_input_text, short_repr
@@ -74,7 +73,14 @@ RING_SCHEMA: dict = {
     },
 }
 
-_VALIDATOR = jsonschema.Draft202012Validator(RING_SCHEMA)
+
+
+@functools.cache
+def _validator():
+    """The schema's validator, built on first use (jsonschema is not imported before a ring file is read)."""
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(RING_SCHEMA)
 
 #: What each schema keyword demands, in words, for the messages.
 _DEMANDS = {
@@ -105,7 +111,8 @@ def _field(path) -> str:
     return out or "(top level)"
 
 
-def _message(error: jsonschema.ValidationError) -> str:
+def _message(error) -> str:
+    """The words for one ``jsonschema.ValidationError``."""
     where = _field(error.absolute_path)
     if error.validator == "required":
         missing = [k for k in error.validator_value if not isinstance(error.instance, Mapping) or k not in error.instance]
@@ -121,7 +128,9 @@ def _message(error: jsonschema.ValidationError) -> str:
 
 
 def _validate(data) -> None:
-    errors = sorted(_VALIDATOR.iter_errors(data), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
+    import jsonschema.exceptions
+
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if errors:
         first = jsonschema.exceptions.best_match(errors) or errors[0]
         more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""

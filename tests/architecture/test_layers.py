@@ -87,15 +87,32 @@ def test_no_submodule_imports_the_package_root():
 
 
 def test_the_public_api_exports_nothing_private():
-    """``ringfold.__init__`` re-exports from public modules only (``_version`` holds the version)."""
-    import ast
+    """``ringfold`` exports names from public modules only (its table of lazily loaded names),
+    each listed in ``__all__`` and each resolving to an object defined where the table says."""
+    import importlib
+    import types
 
-    tree = ast.parse((SOURCE / "__init__.py").read_text())
-    sources = [node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
-    private = [m for m in sources if m != "_version" and any(part.startswith("_") for part in m.split("."))]
+    sources = set(ringfold._EXPORTS.values())
+    private = [m for m in sources if any(part.startswith("_") for part in m.split("."))]
     assert sources and not private, f"re-exported from private modules: {private}"
+    assert sorted([*ringfold._EXPORTS, "__version__"]) == sorted(ringfold.__all__)
     for name in ringfold.__all__:
         assert hasattr(ringfold, name), f"ringfold.__all__ lists {name}, which it does not define"
+        value = getattr(ringfold, name)
+        assert not isinstance(value, types.ModuleType), f"ringfold.{name} is a module, not the public {name}"
+        if name != "__version__":
+            assert getattr(importlib.import_module(f"ringfold.{ringfold._EXPORTS[name]}"), name) is value
     # what a user needs to choose and configure every model
     for name in ("RodOptions", "DEROptions", "FEOptions", "ContinuationSettings", "Model", "fold", "summarize"):
         assert name in ringfold.__all__
+
+
+def test_importing_the_package_and_the_command_line_loads_no_numerics():
+    """``import ringfold`` and the command line's module tree import neither numpy, scipy nor
+    numba (names load on first use), so ``ringfold --help`` answers at once; the first public
+    name used loads them."""
+    code = ("import sys, ringfold, ringfold.cli, ringfold.fe; "
+            "print(sorted(m for m in ('numpy', 'scipy', 'numba') if m in sys.modules)); "
+            "ringfold.PolygonRing; print('numpy' in sys.modules)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
+    assert run.stdout.split("\n")[:2] == ["[]", "True"], run.stdout

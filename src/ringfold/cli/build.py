@@ -15,8 +15,7 @@ from pathlib import Path
 
 import click
 
-from ..geometry import LAYER_COUNTS
-from ..limits import LENGTH_RANGE, MODULUS_RANGE
+from ..limits import LAYER_COUNTS, LENGTH_RANGE, MODULUS_RANGE
 from ..units import GPA, MM
 
 __all__ = ["RingValues", "build_specs", "given_options", "require_applicable", "usage_error"]

@@ -16,7 +16,8 @@ import time
 
 import click
 
-from ..geometry import SizeConvention, format_range
+from ..conventions import SizeConvention
+from ..limits import format_range
 from .build import CLI_NAMES, build_specs, given_options, require_applicable, usage_error
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
 from .output import (FractionBar, choose_output_folder, format_summary, passage_angles, prepare_output_folder,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from ..geometry import SizeConvention
+from ..conventions import SizeConvention
 from .build import RingValues
 
 __all__ = ["OUTPUT_FILE", "OUTPUT_FOLDER", "RING_OPTION_NAMES", "pop_ring_values", "ring_family_options",

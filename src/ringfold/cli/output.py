@@ -17,7 +17,7 @@ from pathlib import Path
 
 import click
 
-from ..geometry import format_range
+from ..limits import format_range
 
 __all__ = ["DEFAULT_ROOT", "FractionBar", "JournalProgress", "NullBar", "backend_from_options", "choose_output_folder",
            "count_bar", "format_summary", "prepare_output_file", "prepare_output_folder", "write_fold_outputs"]

@@ -17,27 +17,17 @@ torsional stiffness), :mod:`~ringfold.fe.solve` (the fold). Comparing models is
 :mod:`ringfold.compare`; the commands are :mod:`ringfold.cli.fe`.
 """
 
-from .calibration import CalibrationError, TorsionCalibrationResult, calibrate_torsion
-from .deck import BeamMesh, Deck, beam_mesh, fold_deck, twist_test_deck
-from .options import FEOptions, ModelPart, TorsionCalibration
-from .run import CcxNotFound, CcxRun, find_ccx, run_ccx
-from .solve import solve
+from .._lazy import lazy_package
 
-__all__ = [
-    "BeamMesh",
-    "CalibrationError",
-    "CcxNotFound",
-    "CcxRun",
-    "Deck",
-    "FEOptions",
-    "ModelPart",
-    "TorsionCalibration",
-    "TorsionCalibrationResult",
-    "beam_mesh",
-    "calibrate_torsion",
-    "find_ccx",
-    "fold_deck",
-    "run_ccx",
-    "solve",
-    "twist_test_deck",
-]
+_EXPORTS: dict[str, str] = {
+    **dict.fromkeys(("CalibrationError", "TorsionCalibrationResult", "calibrate_torsion"), "calibration"),
+    **dict.fromkeys(("BeamMesh", "Deck", "beam_mesh", "fold_deck", "twist_test_deck"), "deck"),
+    **dict.fromkeys(("FEOptions", "ModelPart", "TorsionCalibration"), "options"),
+    **dict.fromkeys(("CcxNotFound", "CcxRun", "find_ccx", "run_ccx"), "run"),
+    "solve": "solve",
+}
+
+__all__ = sorted(_EXPORTS)
+
+__getattr__, __dir__ = lazy_package(__name__, _EXPORTS)
+
