@@ -20,8 +20,8 @@ from ..conventions import SizeConvention
 from ..limits import format_range
 from .build import CLI_NAMES, build_specs, given_options, require_applicable, usage_error
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
-from .output import (FractionBar, choose_output_folder, format_summary, passage_angles, prepare_output_folder,
-                     write_fold_outputs)
+from .output import (FractionBar, announce_compile, choose_output_folder, format_summary, passage_angles,
+                     prepare_output_folder, write_fold_outputs)
 
 __all__ = ["REFINE_RANGE", "fold", "range_", "validate"]
 
@@ -109,11 +109,15 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
                                              fold_inputs(ring, section, material, model))
     prepare_output_folder(out_dir)
     show_progress = not quiet and not as_json
+    compiling = announce_compile(model, contact=bool(contact), quiet=quiet)
     if show_progress:
         click.echo(f"folding {ring.description} ...", err=True)
     t0 = time.perf_counter()
     with FractionBar(show_progress) as bar:
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
+    if compiling and not quiet:
+        overhead = time.perf_counter() - t0 - result.wall_seconds
+        click.echo(f"compiled the kernels in about {overhead:.1f} s (not part of the fold time)", err=True)
     summary = summarize(result)
     notes = _changed_values(result, nodes) + ([replaced] if replaced else [])
     if not as_json:  # with --json the notes (and extra.passes_through_itself) are in the document

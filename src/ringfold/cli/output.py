@@ -300,3 +300,13 @@ def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, 
         for path in save_figures(result, out_dir).values():
             files[path.name] = path
     return files
+
+
+def announce_compile(model, contact: bool = False, quiet: bool = False) -> bool:
+    """Say on stderr that the coming work compiles the numerical kernels (first run); whether it will."""
+    from ..kernels import compile_notice
+
+    notice = compile_notice(model, contact=contact)
+    if notice and not quiet:
+        click.echo(notice, err=True)
+    return notice is not None

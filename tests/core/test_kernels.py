@@ -1,0 +1,68 @@
+"""The first-run notice: whether numba's cache holds a module's kernels, read from its index."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from ringfold import Model
+from ringfold import kernels
+
+
+@pytest.fixture
+def kernel_module(tmp_path, monkeypatch):
+    """A tiny module with one cached numba kernel, importable as ``tiny_kernels``."""
+    source = tmp_path / "tiny_kernels.py"
+    source.write_text(textwrap.dedent("""
+        import numba
+
+        @numba.njit(cache=True)
+        def twice(x):
+            return 2.0 * x
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    yield source
+    sys.modules.pop("tiny_kernels", None)
+
+
+def test_a_module_counts_as_compiled_only_after_its_kernel_ran_and_until_its_source_changes(kernel_module):
+    assert not kernels._has_cached_code("tiny_kernels")
+    import tiny_kernels
+
+    assert tiny_kernels.twice(1.5) == 3.0
+    assert kernels._has_cached_code("tiny_kernels")
+    kernel_module.write_text(kernel_module.read_text() + "# edited\n")  # numba's index is now stale
+    del sys.modules["tiny_kernels"]  # as in the next process, which imports the edited source
+    assert not kernels._has_cached_code("tiny_kernels")
+
+
+def test_every_model_kernel_module_has_a_compile_estimate():
+    modules = {m for group in kernels.KERNEL_MODULES.values() for m in group} | set(kernels.CONTACT_MODULES)
+    assert modules <= set(kernels.COMPILE_SECONDS)
+    assert kernels.uncompiled_modules(Model.FE) == []
+
+
+@pytest.mark.slow
+def test_the_first_fold_says_it_compiles_and_keeps_its_json_clean(tmp_path):
+    """With an empty kernel cache the command line announces the compile on stderr, reports its
+    duration apart from the fold time, and prints nothing but JSON on stdout; the next run, with
+    the cache filled, says nothing about compiling."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    command = [sys.executable, "-m", "ringfold.cli", "fold", "--polygon", "6", "--json", "--no-figures",
+               "--out", str(tmp_path / "out")]
+    first = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the numerical kernels, once" in first.stderr
+    assert "compiled the kernels in about" in first.stderr
+    import json
+
+    summary = json.loads(first.stdout)
+    assert 0 < summary["wall_seconds"] < 2.0  # the fold's clock excludes the compile (seconds)
+    second = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert "compil" not in second.stderr
