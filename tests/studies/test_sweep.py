@@ -18,8 +18,8 @@ from click.testing import CliRunner
 from ringfold.cli import main
 from ringfold.geometry import admissible_curvature_range
 from ringfold.sweep import (Design, GridSpace, RandomSpace, design_key, evaluate_design, fast_summary,
-                            load_store, parse_axis, parts_folder, read_parts, run_sweep, space_from_dict,
-                            space_from_file)
+                            SweepSettings, load_store, parse_axis, parts_folder, read_parts, run_sweep,
+                            space_from_dict, space_from_file)
 
 #: Timing fields are provenance: they differ from run to run and are never compared.
 TIMING = {"wall_seconds", "summary_seconds"}
@@ -341,3 +341,43 @@ def test_two_parameter_design_map_and_cli(tmp_path):
 def test_sweep_bad_input_exits_2(tmp_path, args, match):
     res = CliRunner().invoke(main, ["sweep", "--out", str(tmp_path / "x.nc")] + args)
     assert res.exit_code == 2 and match in res.output
+
+
+def _echo_design(design, settings):
+    """A stand-in evaluation: the design's own curvature back, after a little work."""
+    time.sleep(0.002)
+    return {"status": "completed", "curvature": design.curvature, "pid": os.getpid()}
+
+
+def test_batch_sizes_follow_the_measured_time_per_design():
+    from ringfold.sweep.backend import BATCH_SECONDS, MAX_BATCH, batch_size
+
+    assert batch_size(None) == 1  # nothing measured yet: one design per task
+    assert batch_size(BATCH_SECONDS / 10) == 10
+    assert batch_size(10 * BATCH_SECONDS) == 1  # slow designs (full ring, atlas) go one by one
+    assert batch_size(1e-9) == MAX_BATCH
+
+
+def test_batched_cluster_evaluation_hands_every_design_its_own_record_once():
+    """Batches of quick designs on a 2-worker cluster: each key is finished exactly once, with
+    the record of its own design (no batch mixes up keys), and the batches grew past one design."""
+    from distributed import Client, LocalCluster
+
+    from ringfold.sweep.backend import evaluate_on_cluster
+
+    todo = {f"k{i:03d}": Design(curvature=-2.0 + 0.01 * i, model="rod") for i in range(300)}
+    finished, sizes = [], []
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        submit = client.submit
+
+        def counting_submit(function, evaluate, designs, *args, **kwargs):
+            sizes.append(len(designs))
+            return submit(function, evaluate, designs, *args, **kwargs)
+
+        client.submit = counting_submit
+        evaluate_on_cluster(todo, SweepSettings(), lambda key, record: finished.append((key, record)),
+                            scheduler=client, evaluate=_echo_design)
+    assert sorted(key for key, _ in finished) == sorted(todo)
+    assert all(record["curvature"] == todo[key].curvature for key, record in finished)
+    assert sum(sizes) == len(todo) and sizes[0] == 1 and max(sizes) > 10, sizes

@@ -2,8 +2,8 @@
 
 Contract: :func:`evaluate_on_cluster` submits an evaluation function (by default
 :func:`ringfold.sweep.evaluate.evaluate_design`; the state atlas submits its own) for
-every design to a Dask cluster and hands each finished record back to a callback *in this
-process*, in completion order (so the journal is written where the sweep runs, and any
+every design to a Dask cluster, in batches that hold a fraction of a second of work each,
+and hands each finished record back to a callback *in this process*, in completion order (so the journal is written where the sweep runs, and any
 cluster works, whether or not it shares a file system with this machine). The cluster is
 either a :class:`distributed.LocalCluster` started here (single-threaded worker processes
 bound to the loopback interface, stopped again at the end) or an existing one reached by
@@ -31,7 +31,8 @@ from distributed import Client, LocalCluster, as_completed
 from .evaluate import evaluate_design
 from .space import Design, SweepSettings
 
-__all__ = ["ClusterUnavailable", "check_address", "cluster_client", "evaluate_on_cluster"]
+__all__ = ["BATCH_SECONDS", "ClusterUnavailable", "batch_size", "check_address", "cluster_client", "evaluate_batch",
+           "evaluate_on_cluster"]
 
 #: Seconds to wait for a scheduler to answer or for local workers to start.
 CONNECT_TIMEOUT = 15
@@ -116,6 +117,35 @@ def cluster_client(scheduler: "str | Client | None" = None, workers: int = 2) ->
         yield client
 
 
+#: Seconds of work a batch of designs should hold: long enough that Dask's per-task cost
+#: (a few ms on a local cluster) is a small fraction of it, short enough that a stopped
+#: sweep loses no more than this much finished work per worker.
+BATCH_SECONDS = 0.25
+
+#: Most designs in one batch.
+MAX_BATCH = 64
+
+#: Batches queued per worker, so a worker starts its next batch without waiting for the client.
+IN_FLIGHT_PER_WORKER = 2
+
+
+def evaluate_batch(evaluate: Callable[[Design, SweepSettings], dict], designs: list[Design],
+                   settings: SweepSettings) -> tuple[list[dict], float]:
+    """Evaluate ``designs`` one after the other (on a worker); their records and the seconds taken."""
+    import time
+
+    t0 = time.perf_counter()
+    records = [evaluate(design, settings) for design in designs]
+    return records, time.perf_counter() - t0
+
+
+def batch_size(seconds_per_design: float | None) -> int:
+    """Designs per batch for designs that take ``seconds_per_design`` (``None``: not yet measured, 1)."""
+    if seconds_per_design is None:
+        return 1
+    return max(1, min(MAX_BATCH, int(BATCH_SECONDS / max(seconds_per_design, 1e-6))))
+
+
 def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
                         finished: Callable[[str, dict], None], *, scheduler: "str | Client | None" = None,
                         workers: int = 2,
@@ -123,20 +153,41 @@ def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
     """Evaluate ``todo`` (``{key: design}``) on a cluster; call ``finished(key, record)`` for each.
 
     ``evaluate(design, settings)`` runs on the workers (a module-level function, so that
-    it pickles by reference). The task of design ``key`` is named
-    ``ringfold-design-<key>`` on the scheduler.
+    it pickles by reference). Designs go out in batches (one Dask task each, named
+    ``ringfold-designs-<first key>-<count>``), sized from the measured time per design so
+    that a batch holds about :data:`BATCH_SECONDS` of work: the first batches hold one design
+    each; :data:`IN_FLIGHT_PER_WORKER` batches per worker are queued at any time.
     """
     with cluster_client(scheduler, workers) as client:
-        futures = {}
-        for key, design in todo.items():
-            fut = client.submit(evaluate, design, settings, key=f"ringfold-design-{key}", retries=0)
-            futures[fut] = key
-        for fut in as_completed(list(futures)):
-            key = futures.pop(fut)
+        pending = list(todo.items())
+        pending.reverse()  # pop() from the end takes the designs in order
+        slots = IN_FLIGHT_PER_WORKER * max(1, len(client.scheduler_info().get("workers", {})) or workers)
+        measured = [0.0, 0]  # seconds, designs
+        batches = {}
+
+        def submit():
+            per_design = measured[0] / measured[1] if measured[1] else None
+            count = min(batch_size(per_design), len(pending))
+            batch = [pending.pop() for _ in range(count)]
+            keys = [key for key, _ in batch]
+            fut = client.submit(evaluate_batch, evaluate, [design for _, design in batch], settings,
+                                key=f"ringfold-designs-{keys[0]}-{count}", retries=0)
+            batches[fut] = keys
+            return fut
+
+        running = as_completed([submit() for _ in range(min(slots, len(pending)))])
+        for fut in running:
+            keys = batches.pop(fut)
             if fut.status == "finished":
-                record = fut.result()
+                records, seconds = fut.result()
+                measured[0] += seconds
+                measured[1] += len(keys)
             else:
                 exc = fut.exception()
-                record = {"status": "error", "message": f"task failed on the cluster: {type(exc).__name__}: {exc}"}
+                message = f"task failed on the cluster: {type(exc).__name__}: {exc}"
+                records = [{"status": "error", "message": message} for _ in keys]
             fut.release()
-            finished(key, record)
+            if pending:
+                running.add(submit())
+            for key, record in zip(keys, records):
+                finished(key, record)
