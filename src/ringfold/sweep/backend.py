@@ -154,20 +154,20 @@ def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
 
     ``evaluate(design, settings)`` runs on the workers (a module-level function, so that
     it pickles by reference). Designs go out in batches (one Dask task each, named
-    ``ringfold-designs-<first key>-<count>``), sized from the measured time per design so
-    that a batch holds about :data:`BATCH_SECONDS` of work: the first batches hold one design
-    each; :data:`IN_FLIGHT_PER_WORKER` batches per worker are queued at any time.
+    ``ringfold-designs-<first key>-<count>``), sized from the time per design of the last
+    batch back so that a batch holds about :data:`BATCH_SECONDS` of work: the first batches
+    hold one design each; :data:`IN_FLIGHT_PER_WORKER` batches per worker are queued at any
+    time.
     """
     with cluster_client(scheduler, workers) as client:
         pending = list(todo.items())
         pending.reverse()  # pop() from the end takes the designs in order
         slots = IN_FLIGHT_PER_WORKER * max(1, len(client.scheduler_info().get("workers", {})) or workers)
-        measured = [0.0, 0]  # seconds, designs
+        latest = [None]  # seconds per design of the last batch back (a worker's first includes its start-up)
         batches = {}
 
         def submit():
-            per_design = measured[0] / measured[1] if measured[1] else None
-            count = min(batch_size(per_design), len(pending))
+            count = min(batch_size(latest[0]), len(pending))
             batch = [pending.pop() for _ in range(count)]
             keys = [key for key, _ in batch]
             fut = client.submit(evaluate_batch, evaluate, [design for _, design in batch], settings,
@@ -180,8 +180,7 @@ def evaluate_on_cluster(todo: Mapping[str, Design], settings: SweepSettings,
             keys = batches.pop(fut)
             if fut.status == "finished":
                 records, seconds = fut.result()
-                measured[0] += seconds
-                measured[1] += len(keys)
+                latest[0] = seconds / len(keys)
             else:
                 exc = fut.exception()
                 message = f"task failed on the cluster: {type(exc).__name__}: {exc}"
