@@ -132,15 +132,24 @@ class ModelNotApplicable(ValueError):
     ring : Ring
     reason : str
         Why, without the remedy (front ends add theirs with :meth:`advice`).
+    other_model : bool
+        Whether another model folds the ring (the remedy is then to use it).
     """
 
-    def __init__(self, model: Model, ring: Ring, reason: str):
-        self.model, self.ring, self.reason = model, ring, reason
+    def __init__(self, model: Model, ring: Ring, reason: str, *, other_model: bool = True):
+        self.model, self.ring, self.reason, self.other_model = model, ring, reason, other_model
         super().__init__(self.advice("use the full-ring model (Model.DER)"))
 
     def advice(self, remedy: str) -> str:
-        """The message with ``remedy`` in the caller's terms (``"use --model der"``)."""
+        """The message with ``remedy`` in the caller's terms (``"use --model der"``), if another model applies."""
+        if not self.other_model:
+            return f"{self.ring.description}: {self.reason}"
         return f"{self.ring.description}: {self.reason}; {remedy}"
+
+
+#: Models that fold only stress-free flat rings (every segment's natural curvatures are its
+#: assembled ones).
+_STRESS_FREE_ONLY = frozenset({Model.ROD, Model.DER, Model.FE})
 
 
 def check_applicable(ring: Ring, model: Model | str, options: ModelOptions | None = None) -> None:
@@ -151,6 +160,10 @@ def check_applicable(ring: Ring, model: Model | str, options: ModelOptions | Non
     ``FEOptions(part="full")``, does not). The full-ring model folds any ring.
     """
     model = Model(model)
+    if not ring.stress_free and model in _STRESS_FREE_ONLY:
+        raise ModelNotApplicable(model, ring, "the ring has natural curvatures that differ from its flat, closed "
+                                 "shape (prestress or a 3D rest shape), which this model does not take yet; it "
+                                 "folds stress-free flat rings", other_model=False)
     if model is Model.ROD and not ring.has_double_mirror_symmetry:
         raise ModelNotApplicable(model, ring, _SYMMETRY_REASON.format(what="rod model"))
     if model is Model.FE and not ring.has_double_mirror_symmetry:

@@ -60,26 +60,57 @@ class CurvatureOutOfRange(ValueError):
 
 @dataclass(frozen=True)
 class Segment:
-    """A piece of the centreline with constant natural curvature.
+    """A piece of the centreline with constant curvature in the assembled ring.
 
     Parameters
     ----------
     length
         Arc length in m (``>= 0``; zero-length corners occur where sides meet smoothly).
     curvature
-        Natural curvature ``k1_0`` in 1/m, positive when turning counterclockwise.
+        In-plane curvature in 1/m of the piece in the flat, closed ring the chain
+        describes, positive when turning counterclockwise. Unless ``natural`` says
+        otherwise it is also the natural curvature ``k1_0`` (a stress-free ring).
     kind
         What the piece is.
+    natural
+        The natural (rest) curvatures ``(k1_0, k2_0, k3_0)`` in 1/m of the strip before it
+        is closed (SPEC 3 and 8): in-plane bending, out-of-plane bending and twist. ``None``
+        (default): ``(curvature, 0, 0)``, the stress-free flat ring. A piece whose natural
+        curvatures differ from its assembled ones makes the ring prestressed or its rest
+        shape three-dimensional; the deployed state is then an equilibrium, not this chain.
     """
 
     length: float
     curvature: float
     kind: SegmentKind = SegmentKind.ARC
+    natural: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.natural is not None:
+            values = tuple(self.natural)
+            if len(values) != 3:
+                raise ValueError(f"natural curvatures are (k1_0, k2_0, k3_0), got {short_repr(self.natural)}")
+            names = ("k1_0", "k2_0", "k3_0")
+            values = tuple(as_number(f"natural curvature {n}", v) for n, v in zip(names, values))
+            for name, value in zip(names, values):
+                if not math.isfinite(value):
+                    raise ValueError(f"natural curvature {name} must be a finite number in 1/m, got {value}")
+            object.__setattr__(self, "natural", None if values == (self.curvature, 0.0, 0.0) else values)
 
     @property
     def turning(self) -> float:
         """Tangent turning angle ``curvature * length`` in rad."""
         return self.curvature * self.length
+
+    @property
+    def natural_curvatures(self) -> tuple[float, float, float]:
+        """``(k1_0, k2_0, k3_0)`` in 1/m (see ``natural``)."""
+        return self.natural if self.natural is not None else (self.curvature, 0.0, 0.0)
+
+    @property
+    def stress_free(self) -> bool:
+        """Whether the piece rests flat with the curvature it has in the assembled ring."""
+        return self.natural is None
 
 
 @dataclass(frozen=True)
@@ -109,7 +140,7 @@ def _split_segments(segments: tuple[Segment, ...], s_start: float, s_end: float)
         a, b = max(s, s_start), min(s + seg.length, s_end)
         # keep zero-length pieces that sit strictly inside the window (smooth joints)
         if b > a or (seg.length == 0.0 and s_start < s < s_end):
-            out.append(Segment(b - a if b > a else 0.0, seg.curvature, seg.kind))
+            out.append(Segment(b - a if b > a else 0.0, seg.curvature, seg.kind, seg.natural))
         s += seg.length
     return tuple(out)
 
@@ -162,6 +193,19 @@ class Ring:
     def has_double_mirror_symmetry(self) -> bool:
         """Whether the ring has mirror planes through ``A``-``B`` and orthogonal to it."""
         return False
+
+    @property
+    def stress_free(self) -> bool:
+        """Whether every piece rests with the curvature it has in the flat, closed ring."""
+        return all(seg.stress_free for seg in self.segments)
+
+    def pieces_from(self, s_start: float) -> tuple[Segment, ...]:
+        """The chain once round from arc length ``s_start`` (m, modulo ``L_ring``), the piece there cut in two."""
+        s_start = float(np.mod(s_start, self.length))
+        if s_start == 0.0:
+            return tuple(self.segments)
+        return (_split_segments(self.segments, s_start, self.length)
+                + _split_segments(self.segments, 0.0, s_start))
 
     # --- derived quantities -------------------------------------------------------
     @cached_property
@@ -241,6 +285,21 @@ class Ring:
                         (np.exp(1j * dphi) - 1.0) / (1j * safe_k))
         p = joints[idx] + np.exp(1j * headings[idx]) * step + self._placement
         return np.stack([self.out_of_plane(s), p.real, p.imag], axis=1)
+
+    def tangents(self, s) -> np.ndarray:
+        """Unit tangents of the flat, closed ring, shape (n, 3), at arc lengths ``s`` (m, modulo ``L_ring``).
+
+        Exact; in the ring's plane (layer offsets, which change along the ring only at the
+        joints between layers, are not counted).
+        """
+        s = np.mod(np.atleast_1d(np.asarray(s, dtype=float)), self.length)
+        _, headings = self._joints
+        lengths = np.array([seg.length for seg in self.segments])
+        kappa = np.array([seg.curvature for seg in self.segments])
+        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        idx = np.minimum(np.searchsorted(starts, s, side="right") - 1, len(lengths) - 1)
+        phi = headings[idx] + kappa[idx] * (s - starts[idx])
+        return np.stack([np.zeros_like(phi), np.cos(phi), np.sin(phi)], axis=1)
 
     def out_of_plane(self, s) -> np.ndarray:
         """Deployed offset along ``E1`` (m) at arc lengths ``s``; zero for flat rings."""

@@ -19,6 +19,10 @@ starts at the first loading point), for example a stadium loaded at the middles 
                 {"arc": {"radius": 100, "angle": 90}}],
      "loading": [{"at": 0.0, "sense": -1}, {"at": 0.5, "sense": -1}],
      "symmetric": true}
+
+A piece may give its natural curvatures ``"natural": [k1_0, k2_0, k3_0]`` (1/mm: in-plane,
+out-of-plane, twist) when they differ from the assembled ones (``1/radius`` signed, 0 for a
+line): the ring is then prestressed or rests in 3D (:mod:`ringfold.rest_shape`).
 """
 
 from __future__ import annotations
@@ -39,6 +43,10 @@ MAX_LOADING_POINTS = 16
 
 _NUMBER = {"type": "number"}
 
+#: A piece's natural curvatures ``[k1_0, k2_0, k3_0]`` in 1/mm.
+_NATURAL = {"type": "array", "minItems": 3, "maxItems": 3, "items": _NUMBER,
+            "description": "natural curvatures [k1_0, k2_0, k3_0] in 1/mm: in-plane, out-of-plane, twist"}
+
 RING_SCHEMA: dict = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "ringfold ring file",
@@ -57,9 +65,10 @@ RING_SCHEMA: dict = {
                     "arc": {"type": "object", "additionalProperties": False, "required": ["radius", "angle"],
                             "properties": {"radius": {**_NUMBER, "exclusiveMinimum": 0},
                                            "angle": {**_NUMBER, "minimum": -360, "maximum": 360,
-                                                     "not": {"const": 0}}}},
+                                                     "not": {"const": 0}},
+                                           "natural": _NATURAL}},
                     "line": {"type": "object", "additionalProperties": False, "required": ["length"],
-                             "properties": {"length": {**_NUMBER, "exclusiveMinimum": 0}}},
+                             "properties": {"length": {**_NUMBER, "exclusiveMinimum": 0}, "natural": _NATURAL}},
                 },
             },
         },
@@ -151,12 +160,18 @@ def ring_from_dict(data, *, source: str = "ring file") -> ArcChainRing:
     except RingFileError as exc:
         raise RingFileError(f"{source}: {exc}") from None
     pieces = []
-    for item in data["pieces"]:
-        if "arc" in item:
-            radius, angle = float(item["arc"]["radius"]) * MM, math.radians(float(item["arc"]["angle"]))
-            pieces.append(Segment(radius * abs(angle), math.copysign(1.0 / radius, angle), SegmentKind.ARC))
-        else:
-            pieces.append(Segment(float(item["line"]["length"]) * MM, 0.0, SegmentKind.SIDE))
+    for k, item in enumerate(data["pieces"]):
+        kind, body = next(iter(item.items()))
+        natural = tuple(float(v) / MM for v in body["natural"]) if "natural" in body else None
+        try:
+            if kind == "arc":
+                radius, angle = float(body["radius"]) * MM, math.radians(float(body["angle"]))
+                pieces.append(Segment(radius * abs(angle), math.copysign(1.0 / radius, angle), SegmentKind.ARC,
+                                      natural))
+            else:
+                pieces.append(Segment(float(body["length"]) * MM, 0.0, SegmentKind.SIDE, natural))
+        except ValueError as exc:
+            raise RingFileError(f"{source}: pieces[{k}].{kind}.natural: {exc}") from None
     total = sum(p.length for p in pieces)
     loading = None
     if "loading" in data:

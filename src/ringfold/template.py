@@ -11,6 +11,12 @@ joined (a tick across the strip at ``s = L/4``, the point midway between the loa
 corners ``A`` and ``B`` where the rod model's mirror plane cuts the ring) and carries a
 scale bar of :data:`SCALE_BAR_MM`. Multi-layer (coiled) rings are drawn as their
 projection: the centreline runs round as many times as the ring has layers.
+
+For a wire or strip bender, :func:`bend_table` turns the strip's rest shape
+(:mod:`ringfold.rest_shape`, which is three-dimensional when the pieces are curved out of
+plane or twisted) into the length-rotation-angle steps such machines take, from the joint
+round to the joint: feed a straight length, rotate the strip about its axis, bend.
+:func:`write_bend_table` writes them as CSV.
 """
 
 from __future__ import annotations
@@ -25,7 +31,8 @@ from .files import atomic_path
 from .geometry import Ring
 from .units import MM
 
-__all__ = ["SCALE_BAR_MM", "TemplatePiece", "template_marks", "template_pieces", "write_dxf", "write_svg"]
+__all__ = ["SCALE_BAR_MM", "BendTable", "TemplatePiece", "bend_table", "template_marks", "template_pieces",
+           "write_bend_table", "write_dxf", "write_svg"]
 
 #: Length of the scale bar on every template (mm).
 SCALE_BAR_MM = 50.0
@@ -36,6 +43,11 @@ LOADING_MARK_MM = 2.0
 #: Length of the tick across the strip that marks the joint (mm).
 JOINT_TICK_MM = 8.0
 
+#: Where the strip's two ends are joined, as a fraction of the ring's length from corner ``A``.
+JOINT_FRACTION = 0.25
+
+#: Default feed between two bends of the bend table (mm).
+BEND_STEP_MM = 5.0
 
 
 @dataclass(frozen=True)
@@ -94,7 +106,7 @@ def template_pieces(ring: Ring) -> tuple[TemplatePiece, ...]:
 def template_marks(ring: Ring) -> dict:
     """Where the marks go (mm, ``u + i v``): the loading points, the joint and its tick
     direction (a unit normal to the strip there)."""
-    s_joint = 0.25 * ring.length
+    s_joint = JOINT_FRACTION * ring.length
     ds = 1e-6 * ring.length
     before, joint, after = _uv(ring, [s_joint - ds, s_joint, s_joint + ds])
     tangent = after - before
@@ -194,4 +206,139 @@ def write_dxf(ring: Ring, path: str | Path) -> Path:
     path = Path(path)
     with atomic_path(path) as tmp:
         doc.saveas(tmp)
+    return path
+
+
+@dataclass(frozen=True)
+class BendTable:
+    """The rest shape as bender steps: feed ``feed_mm[i]``, rotate ``rotation_deg[i]``, bend ``bend_deg[i]``.
+
+    The strip runs from the joint (at :data:`JOINT_FRACTION` of the length from corner
+    ``A``) once round; its centreline is the polyline through equally spaced points of the
+    rest shape (every joint of the chain among them), so it converges to the rest shape at
+    second order in the step. Bend ``i`` happens at vertex ``i + 1`` of that polyline, after
+    feeding the chord before it; the strip then feeds ``final_feed_mm`` to its end.
+
+    Attributes
+    ----------
+    feed_mm : (n,) ndarray
+        Straight length fed before each bend (mm).
+    rotation_deg : (n,) ndarray
+        Rotation of the strip about its axis before each bend, from the previous bend's
+        plane to this one's (degrees, right-handed about the feed direction; the first is 0).
+    bend_deg : (n,) ndarray
+        Bend angle (degrees, >= 0): the turn of the feed direction at the vertex.
+    strip_angle_deg : (n,) ndarray
+        Angle of the bend axis to the strip's height director ``e1`` (degrees): 0 or 180 is
+        a bend across the thickness ``t`` (the easy way, as in a flat ring), 90 across the
+        height.
+    final_feed_mm : float
+        Straight length after the last bend (mm).
+    vertices_mm : (n + 2, 3) ndarray
+        The polyline (mm) the steps make, in the frame of the deployed ring.
+    closing_deg : float
+        Angle between the last chord and the first, at the joint (degrees; the strip's
+        ends meet there at this angle when the rest shape closes).
+    """
+
+    feed_mm: np.ndarray
+    rotation_deg: np.ndarray
+    bend_deg: np.ndarray
+    strip_angle_deg: np.ndarray
+    final_feed_mm: float
+    vertices_mm: np.ndarray
+    closing_deg: float
+
+
+def _signed_angle(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> float:
+    """Angle from unit vector ``a`` to ``b`` about ``axis`` (rad, right-handed)."""
+    return math.atan2(float(np.cross(a, b) @ axis), float(a @ b))
+
+
+def bend_table(ring: Ring, step_mm: float = BEND_STEP_MM, max_bend_deg: float = 15.0) -> BendTable:
+    """The bender steps that make ``ring``'s strip in its rest shape.
+
+    Every piece is fed in equal steps of at most ``step_mm`` mm, each bending (and twisting)
+    it by at most ``max_bend_deg`` degrees, so tight corners get several small bends.
+    """
+    from .rest_shape import rest_shape
+
+    if not (isinstance(step_mm, (int, float)) and math.isfinite(step_mm) and step_mm > 0):
+        raise ValueError(f"the bend step must be a positive length in mm, got {step_mm!r}")
+    if step_mm * MM > 0.25 * ring.length:
+        raise ValueError(f"the bend step {step_mm:g} mm is more than a quarter of the ring's length "
+                         f"({ring.length / MM:.1f} mm); allowed: up to {0.25 * ring.length / MM:.1f} mm")
+    shape = rest_shape(ring, step_mm * MM, start=JOINT_FRACTION * ring.length, max_turning=math.radians(max_bend_deg))
+    vertices = shape.points / MM
+    chords = np.diff(vertices, axis=0)
+    lengths = np.linalg.norm(chords, axis=1)
+    keep = lengths > 1e-12 * ring.length / MM
+    vertices = np.vstack([vertices[:1], vertices[1:][keep]])
+    frames = np.concatenate([shape.frames[:1], shape.frames[1:][keep]])
+    chords, lengths = chords[keep], lengths[keep]
+    d = chords / lengths[:, None]
+    bends, rotations, strip = [], [], []
+    plane = None
+    for i in range(1, len(d)):
+        axis = np.cross(d[i - 1], d[i])
+        size = float(np.linalg.norm(axis))
+        bends.append(math.atan2(size, float(d[i - 1] @ d[i])))
+        if size < 1e-12:
+            rotations.append(0.0)  # no bend: the plane is kept for the next one
+            strip.append(0.0)
+            continue
+        axis /= size
+        rotations.append(0.0 if plane is None else _signed_angle(plane, axis, d[i - 1]))
+        plane = axis
+        e1 = frames[i][0]
+        strip.append(math.acos(float(np.clip(abs(axis @ e1), 0.0, 1.0))))
+    closing = math.atan2(float(np.linalg.norm(np.cross(d[-1], d[0]))), float(d[-1] @ d[0]))
+    return BendTable(feed_mm=lengths[:-1].copy(), rotation_deg=np.degrees(rotations), bend_deg=np.degrees(bends),
+                     strip_angle_deg=np.degrees(strip), final_feed_mm=float(lengths[-1]), vertices_mm=vertices,
+                     closing_deg=math.degrees(closing))
+
+
+def polyline_from_steps(feed_mm, rotation_deg, bend_deg, final_feed_mm: float, start_mm, direction,
+                        bend_axis) -> np.ndarray:
+    """The polyline (mm) a bender makes from the steps, starting at ``start_mm`` along ``direction``.
+
+    ``bend_axis`` is the first bend's axis (a unit vector normal to ``direction``). The
+    inverse of :func:`bend_table`, for checking a table.
+    """
+    point = np.asarray(start_mm, dtype=float)
+    d = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    axis = np.asarray(bend_axis, dtype=float)
+    out = [point]
+    for feed, rotation, bend in zip(feed_mm, np.radians(rotation_deg), np.radians(bend_deg)):
+        point = point + feed * d
+        out.append(point)
+        axis = _rotate(axis, d, rotation)
+        d = _rotate(d, axis, bend)
+    out.append(point + final_feed_mm * d)
+    return np.array(out)
+
+
+def _rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """``v`` turned by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    return (v * math.cos(angle) + np.cross(axis, v) * math.sin(angle)
+            + axis * float(axis @ v) * (1.0 - math.cos(angle)))
+
+
+def write_bend_table(ring: Ring, path: str | Path, step_mm: float = BEND_STEP_MM) -> Path:
+    """The bend table as CSV: one row per step (feed, rotation, bend, strip angle), then the final feed."""
+    import csv
+    import io
+
+    table = bend_table(ring, step_mm)
+    text = io.StringIO()
+    text.write(f"# {ring.description}: rest shape as bender steps from the joint at s = "
+               f"{JOINT_FRACTION:g} L; strip length {ring.length / MM:.3f} mm; lengths in mm, angles in degrees\n")
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["step", "feed_mm", "rotation_deg", "bend_deg", "strip_angle_deg"])
+    for k, row in enumerate(zip(table.feed_mm, table.rotation_deg, table.bend_deg, table.strip_angle_deg), 1):
+        writer.writerow([k, *(f"{v:.6f}" for v in row)])
+    writer.writerow([len(table.feed_mm) + 1, f"{table.final_feed_mm:.6f}", "", "", ""])
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text.getvalue())
     return path

@@ -116,3 +116,83 @@ def test_template_command_writes_the_formats_asked_for(tmp_path):
     assert f"centreline {CircleRing().length * 1e3:.3f} mm" in res.output
     bad = CliRunner().invoke(main, ["template", "--format", "png", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "svg" in bad.output
+
+
+# --- the bend table ------------------------------------------------------------------------
+
+def _rebuilt(table):
+    from ringfold.template import polyline_from_steps
+
+    v = table.vertices_mm
+    d0 = (v[1] - v[0]) / np.linalg.norm(v[1] - v[0])
+    d1 = (v[2] - v[1]) / np.linalg.norm(v[2] - v[1])
+    axis = np.cross(d0, d1)
+    return polyline_from_steps(table.feed_mm, table.rotation_deg, table.bend_deg, table.final_feed_mm, v[0], d0,
+                               axis / np.linalg.norm(axis))
+
+
+@pytest.mark.parametrize("ring", RINGS[:4], ids=IDS[:4])
+def test_the_bend_table_of_a_flat_ring_bends_in_one_plane_and_turns_once_round(ring):
+    """Replaying the steps rebuilds the polyline (1e-9 mm); a flat ring's bends all lie in its
+    plane (rotations 0 or 180 degrees, bend axes along the strip's height), and the signed bends
+    with the closing angle at the joint add up to one full turn."""
+    from ringfold.template import bend_table
+
+    table = bend_table(ring, 4.0)
+    assert np.abs(_rebuilt(table) - table.vertices_mm).max() < 1e-9
+    rotations = np.abs(table.rotation_deg)
+    assert np.all((rotations < 1e-9) | (np.abs(rotations - 180.0) < 1e-9))
+    assert np.all((table.strip_angle_deg < 1e-6) | (np.abs(table.strip_angle_deg - 180.0) < 1e-6))
+    sense = np.where(np.abs(np.cumsum(table.rotation_deg) % 360.0 - 180.0) < 1e-6, -1.0, 1.0)
+    assert abs(float(np.sum(sense * table.bend_deg)) + table.closing_deg) == pytest.approx(360.0, abs=1e-9)
+    assert float(np.sum(table.feed_mm)) + table.final_feed_mm <= ring.length * 1e3  # chords are shorter
+    assert float(np.sum(table.feed_mm)) + table.final_feed_mm == pytest.approx(ring.length * 1e3, rel=1e-3)
+
+
+def test_the_bend_table_of_a_helical_strip_converges_to_its_curvature_and_torsion():
+    """A piece with constant natural curvatures (k1, k2, k3) rests as a helix of curvature
+    hypot(k1, k2) and torsion k3: bend per feed and rotation per feed tend to them at second
+    order in the step."""
+    from ringfold import ArcChainRing
+    from ringfold.geometry import Segment, SegmentKind
+    from ringfold.template import bend_table
+
+    R = 0.2
+    natural = (4.0, 3.0, 2.0)  # 1/m
+    ring = ArcChainRing(pieces=(Segment(2 * math.pi * R, 1 / R, SegmentKind.ARC, natural=natural),), R0=R)
+    errors = []
+    for step in (8.0, 4.0, 2.0):
+        table = bend_table(ring, step)
+        assert np.abs(_rebuilt(table) - table.vertices_mm).max() < 1e-9
+        chords = np.append(table.feed_mm, table.final_feed_mm) * 1e-3  # m
+        kappa = np.radians(table.bend_deg) / chords[:-1]  # bend i between chords i and i + 1
+        tau = np.radians(table.rotation_deg[1:]) / chords[1:-1]  # from bend plane i - 1 to i, about chord i
+        # the strip starts at the joint, which cuts the piece in two with slightly different
+        # steps: the few vertices next to a change of step are left out
+        even = np.abs(np.diff(chords)) < 1e-9 * chords[1:]
+        even_tau = even[:-1] & even[1:]
+        errors.append(max(np.abs(kappa[even] / math.hypot(4.0, 3.0) - 1).max(),
+                          np.abs(tau[even_tau] / 2.0 - 1).max()))
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] < 1e-4 and np.all(rates > 1.9), (errors, rates)
+
+
+def test_the_bend_table_csv_and_command(tmp_path):
+    import csv
+
+    from ringfold.template import bend_table
+
+    ring = PolygonRing(6, -1.8)
+    result = CliRunner().invoke(main, ["template", "--polygon", "6", "--curvature", "-1.8", "--format", "bends",
+                                       "--bend-step", "4", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    lines = (tmp_path / "bends.csv").read_text().splitlines()
+    assert lines[0].startswith("#") and "degrees" in lines[0]
+    rows = list(csv.DictReader(lines[1:]))
+    table = bend_table(ring, 4.0)
+    assert len(rows) == len(table.feed_mm) + 1
+    np.testing.assert_allclose([float(r["bend_deg"]) for r in rows[:-1]], table.bend_deg, atol=1e-6)
+    assert float(rows[-1]["feed_mm"]) == pytest.approx(table.final_feed_mm, abs=1e-6)
+    bad = CliRunner().invoke(main, ["template", "--polygon", "6", "--format", "bends", "--bend-step", "-1",
+                                    "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "bend step" in bad.output

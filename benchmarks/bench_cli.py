@@ -1,0 +1,130 @@
+"""Benchmark: what a user waits for at the command line, as whole processes.
+
+Rows (each a fresh process, repeated; median and min printed):
+
+- ``ringfold --help``, against the floor (``python -c pass``) and against importing the
+  whole package eagerly (what every command paid before the names loaded on first use);
+- ``ringfold fold --polygon 6 --json --no-figures`` with the kernel cache filled, against
+  the floor of any numba program: a process that imports numpy and numba and calls one
+  cached kernel;
+- ``ringfold fold --polygon 6`` with its four figures, against the same fold without them;
+- the first fold after installing: the same ``--json`` fold with ``NUMBA_CACHE_DIR``
+  pointed at an empty folder (the kernels compile; one run per repeat, each with a new
+  folder), and whether the command announced the compile.
+
+Every process runs single-threaded (the thread variables are set to 1), as in the other
+benchmarks. The script reports and never asserts; it exits 0.
+
+    python benchmarks/bench_cli.py [--repeats 5] [--cold-repeats 1] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+THREADS = {var: "1" for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+
+EAGER_IMPORT = ("import ringfold.cli, ringfold.analysis, ringfold.fold, ringfold.io, ringfold.specs, ringfold.fe, "
+                "ringfold.der.solve, ringfold.rod.solve")
+NUMBA_FLOOR = """
+import numpy, numba
+@numba.njit(cache=True)
+def kernel(x):
+    return 2.0 * x
+kernel(1.0)
+"""
+
+
+def _timed(command: list[str], env: dict | None = None, cwd: str | None = None) -> tuple[float, subprocess.CompletedProcess]:
+    t0 = time.perf_counter()
+    run = subprocess.run(command, env={**os.environ, **THREADS, **(env or {})}, cwd=cwd, capture_output=True,
+                         text=True, timeout=600)
+    return time.perf_counter() - t0, run
+
+
+def _repeat(command, repeats, env=None, cwd=None) -> dict:
+    times = []
+    last = None
+    for _ in range(repeats):
+        seconds, last = _timed(command, env, cwd)
+        times.append(seconds)
+    return {"median": statistics.median(times), "min": min(times), "runs": times, "returncode": last.returncode,
+            "stderr": last.stderr[-2000:]}
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--cold-repeats", type=int, default=1, help="first-run (empty cache) repeats")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    py = sys.executable
+    ringfold = [py, "-m", "ringfold.cli"]
+    work = Path(tempfile.mkdtemp(prefix="ringfold-bench-cli-"))
+    floor_script = work / "numba_floor.py"
+    floor_script.write_text(NUMBA_FLOOR)
+    rows: dict[str, dict] = {"load_before": _load()}
+    try:
+        _timed(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out", str(work / "warm")])
+        _timed([py, str(floor_script)])  # fill both caches
+        rows["help"] = _repeat(ringfold + ["--help"], args.repeats)
+        rows["python_floor"] = _repeat([py, "-c", "pass"], args.repeats)
+        rows["eager_import"] = _repeat([py, "-c", EAGER_IMPORT], args.repeats)
+        rows["fold_json"] = _repeat(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out",
+                                                str(work / "json")], args.repeats)
+        rows["numba_floor"] = _repeat([py, str(floor_script)], args.repeats)
+        rows["fold_figures"] = _repeat(ringfold + ["fold", "--polygon", "6", "--quiet", "--out",
+                                                   str(work / "figures")], args.repeats)
+        cold = []
+        announced = []
+        for k in range(args.cold_repeats):
+            cache = work / f"empty-cache-{k}"
+            seconds, run = _timed(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out",
+                                              str(work / f"cold-{k}")], env={"NUMBA_CACHE_DIR": str(cache)})
+            cold.append(seconds)
+            announced.append("compiling the numerical kernels" in run.stderr)
+            shutil.rmtree(cache, ignore_errors=True)
+        rows["first_fold"] = {"median": statistics.median(cold), "min": min(cold), "runs": cold,
+                              "announced": all(announced)}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    rows["load_after"] = _load()
+
+    def line(label, row, baseline=None, baseline_label="", target=None):
+        ratio = f"{row['median'] / baseline['median']:6.2f}x of {baseline_label}" if baseline else ""
+        goal = f"target <= {target:g} s: {'met' if row['median'] <= target else 'not met'}" if target else ""
+        print(f"{label:44s} {row['median']:7.3f} {row['min']:7.3f}   {ratio:32s} {goal}")
+
+    print(f"ringfold command-line benchmark, {args.repeats} runs each (seconds, wall clock, whole processes)")
+    print(f"load average before {rows['load_before']}, after {rows['load_after']}")
+    print(f"{'':44s} {'median':>7s} {'min':>7s}")
+    line("python -c pass (floor)", rows["python_floor"])
+    line("eager import of the package (before)", rows["eager_import"])
+    line("ringfold --help", rows["help"], rows["eager_import"], "eager import", 0.3)
+    line("numba floor: numpy + numba + 1 cached kernel", rows["numba_floor"])
+    line("ringfold fold --polygon 6 --json --no-figures", rows["fold_json"], rows["numba_floor"], "numba floor", 0.6)
+    line("ringfold fold --polygon 6 (four figures)", rows["fold_figures"], rows["fold_json"], "without figures", 1.5)
+    line("first fold, empty kernel cache", rows["first_fold"], rows["fold_json"], "warm cache", 5.0)
+    print(f"{'':44s} the first fold announced its compile: {'yes' if rows['first_fold']['announced'] else 'NO'}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
