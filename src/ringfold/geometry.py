@@ -453,6 +453,26 @@ def admissible_curvature_range(sides: int, size: SizeConvention = SizeConvention
     return (low_length, high_circ)
 
 
+def _check_side_rest(value, sides: int) -> tuple:
+    """``side_rest`` as ``sides`` triples of finite numbers, or an error naming what is allowed."""
+    allowed = f"one triple (c1_0, c2_0, c3_0) for all sides or {sides} triples, one per side"
+    try:
+        triples = tuple(tuple(float(as_number("side_rest", c)) for c in t) for t in value) \
+            if len(value) and not isinstance(value[0], (int, float)) else \
+            (tuple(float(as_number("side_rest", c)) for c in value),)
+    except (TypeError, ValueError):
+        raise ValueError(f"side_rest {short_repr(value)} is not allowed: {allowed}") from None
+    if len(triples) == 1:
+        triples = triples * sides
+    if len(triples) != sides or any(len(t) != 3 or not all(map(math.isfinite, t)) for t in triples):
+        raise ValueError(f"side_rest {short_repr(value)} is not allowed: {allowed}, finite numbers in 1/R0")
+    return triples
+
+
+def _triple_text(triple) -> str:
+    return "(" + ", ".join(f"{c:g}" for c in triple) + ")/R0"
+
+
 def _check_sides(sides) -> int:
     if isinstance(sides, bool) or not isinstance(sides, (int, np.integer)) or sides < 3:
         raise ValueError(f"number of sides must be an integer >= 3, got {sides!r}")
@@ -479,6 +499,12 @@ class PolygonRing(Ring):
         ``rc`` in m, ``0 < rc <= R0`` (default 5 mm).
     size
         :class:`SizeConvention` (default ``SOURCE``).
+    side_rest
+        The sides' natural curvatures ``(c1_0, c2_0, c3_0)`` in units of ``1 / R0``
+        (in-plane, out-of-plane, twist; SPEC 8), one triple for every side or one per side
+        (``sides`` triples, side 0 starting at corner ``A``, counterclockwise). ``None``
+        (default): ``(c, 0, 0)``, the stress-free flat ring. Corners always rest as they are
+        assembled.
     """
 
     sides: int = 6
@@ -486,10 +512,13 @@ class PolygonRing(Ring):
     R0: float = 0.2
     corner_radius: float = 5e-3
     size: SizeConvention = SizeConvention.SOURCE
+    side_rest: tuple | None = None
 
     def __post_init__(self) -> None:
         n = _check_sides(self.sides)
         object.__setattr__(self, "sides", n)
+        if self.side_rest is not None:
+            object.__setattr__(self, "side_rest", _check_side_rest(self.side_rest, n))
         object.__setattr__(self, "size", SizeConvention(self.size))
         R0 = check_length("R0", self.R0)
         object.__setattr__(self, "R0", R0)
@@ -507,10 +536,15 @@ class PolygonRing(Ring):
                 "(beyond the limits adjacent sides would cross after meeting in a cusp)"
             )
         object.__setattr__(self, "curvature", min(max(c, low), high))
+        if self.side_rest is not None and all(t == (self.curvature, 0.0, 0.0) for t in self.side_rest):
+            object.__setattr__(self, "side_rest", None)  # the stress-free ring, said explicitly
 
     @property
     def description(self) -> str:
-        return f"{self.sides}-gon ring, c = {self.curvature:g}, rc/R0 = {self.corner_radius / self.R0:.4g}, size {self.size.value}"
+        rest = "" if self.side_rest is None else ", sides resting at " + (
+            _triple_text(self.side_rest[0]) if len(set(self.side_rest)) == 1 else "per-side curvatures")
+        return (f"{self.sides}-gon ring, c = {self.curvature:g}, rc/R0 = {self.corner_radius / self.R0:.4g}, "
+                f"size {self.size.value}{rest}")
 
     @property
     def has_double_mirror_symmetry(self) -> bool:
@@ -538,12 +572,14 @@ class PolygonRing(Ring):
         rc, tau = self.corner_radius, self.corner_turning
         corner_len = rc * abs(tau)
         corner_k = math.copysign(1.0 / rc, tau) if tau != 0.0 else 1.0 / rc
-        side = Segment(self.side_length, self.curvature / self.R0, SegmentKind.SIDE)
+        rest = self.side_rest or ((self.curvature, 0.0, 0.0),) * self.sides
+        sides = [Segment(self.side_length, self.curvature / self.R0, SegmentKind.SIDE,
+                         tuple(c / self.R0 for c in rest[k])) for k in range(self.sides)]
         half = Segment(0.5 * corner_len, corner_k, SegmentKind.CORNER)
         full = Segment(corner_len, corner_k, SegmentKind.CORNER)
-        chain = [half, side]
-        for _ in range(self.sides - 1):
-            chain += [full, side]
+        chain = [half, sides[0]]
+        for k in range(1, self.sides):
+            chain += [full, sides[k]]
         chain.append(half)
         return tuple(chain)
 

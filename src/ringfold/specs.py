@@ -134,7 +134,7 @@ def _length(x: float) -> str:
 def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6, curvature: float = 0.0,
                R0: float = 0.2, corner_radius: float = 5e-3, size: SizeConvention | str = SizeConvention.SOURCE,
                layers: int = 1, layer_offset: float = 2e-3, waist_ratio: float = 0.2,
-               chain: Mapping | str | Path | None = None) -> Ring:
+               chain: Mapping | str | Path | None = None, side_rest: tuple | None = None) -> Ring:
     """The ring of ``family`` with the given values (SI units).
 
     Parameters
@@ -154,6 +154,9 @@ def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6,
     chain
         A ring-file mapping (:func:`ringfold.ring_file.ring_from_dict`) or the path
         of a JSON ring file.
+    side_rest
+        Single-layer polygons: the sides' natural curvatures in ``1 / R0``
+        (:class:`~ringfold.geometry.PolygonRing`); ``None``: stress-free.
 
     Raises
     ------
@@ -165,7 +168,9 @@ def build_ring(family: RingFamily | str = RingFamily.POLYGON, *, sides: int = 6,
     size = SizeConvention(size)
     if family is RingFamily.POLYGON:
         if layers == 1:
-            return PolygonRing(sides, curvature, R0, corner_radius, size)
+            return PolygonRing(sides, curvature, R0, corner_radius, size, side_rest)
+        if side_rest is not None:
+            raise ValueError("side_rest applies to single-layer polygons; a coiled ring's sides rest as assembled")
         ring = CoiledPolygonRing(sides, layers, curvature, R0, corner_radius, size, layer_offset=layer_offset)
         ring.loading_points  # noqa: B018  (raises for layer counts without a default loading)
         return ring

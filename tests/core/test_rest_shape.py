@@ -79,3 +79,21 @@ def test_natural_curvatures_equal_to_the_assembled_ones_are_the_stress_free_ring
         Segment(1.0, 1.0, natural=(1.0, 2.0))
     with pytest.raises(ValueError, match="finite"):
         Segment(1.0, 1.0, natural=(1.0, math.inf, 0.0))
+
+
+def test_polygon_sides_resting_out_of_plane_make_a_3d_rest_shape_with_stress_free_corners():
+    plain = PolygonRing(6, -1.0)
+    bent = PolygonRing(6, -1.0, side_rest=(-1.0, 0.8, 0.0))
+    assert plain.stress_free and not bent.stress_free
+    assert PolygonRing(6, -1.0, side_rest=(-1.0, 0.0, 0.0)) == plain  # the stress-free triple is no rest shape
+    assert [seg.natural_curvatures for seg in bent.segments if seg.kind is SegmentKind.CORNER] == \
+        [seg.natural_curvatures for seg in plain.segments if seg.kind is SegmentKind.CORNER]
+    assert all(seg.natural_curvatures == (-1.0 / 0.2, 0.8 / 0.2, 0.0)
+               for seg in bent.segments if seg.kind is SegmentKind.SIDE)
+    shape = rest_shape(bent)
+    assert np.ptp(shape.points[:, 0]) > 0.01 * bent.R0  # leaves the ring's plane
+    per_side = PolygonRing(6, -1.0, side_rest=[(-1.0, 0.8 * (k % 2), 0.0) for k in range(6)])
+    assert [seg.natural_curvatures[1] for seg in per_side.segments if seg.kind is SegmentKind.SIDE] == \
+        [0.0, 4.0, 0.0, 4.0, 0.0, 4.0]
+    with pytest.raises(ValueError, match="one triple"):
+        PolygonRing(6, -1.0, side_rest=[(0.0, 0.0, 0.0)] * 5)

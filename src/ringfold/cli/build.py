@@ -38,8 +38,10 @@ _NOT_FOR = {
     "eight": (("sides", "--polygon"), ("curvature", "--curvature"), ("corner_radius", "--corner-radius"),
               ("size", "--size"), ("layers", "--layers"), ("circle", "--circle")),
     "circle": (("sides", "--polygon"), ("curvature", "--curvature"), ("corner_radius", "--corner-radius"),
-               ("size", "--size")),
+               ("size", "--size"), ("side_rest", "--side-rest")),
 }
+for _family in ("ring_file", "eight"):
+    _NOT_FOR[_family] += (("side_rest", "--side-rest"),)
 _FAMILY_FLAG = {"ring_file": "--ring-file (the file gives the ring's pieces and R0)",
                 "eight": "--eight (the 8-shaped ring has its own shape)", "circle": "--circle"}
 
@@ -83,6 +85,7 @@ class RingValues:
     layers: int = 1
     ring_file: Path | None = None
     eight: bool = False
+    side_rest: str | None = None
 
 
 def _check_ranges(values: RingValues) -> None:
@@ -103,6 +106,20 @@ def _check_ranges(values: RingValues) -> None:
         raise click.UsageError(f"--layers {values.layers} is not allowed: coiled rings are loaded at corner A of "
                                f"each layer, defined for {' and '.join(map(str, LAYER_COUNTS))} layers; allowed: "
                                f"{', '.join(map(str, LAYER_COUNTS))}")
+
+
+def _side_rest(text: str | None) -> tuple | None:
+    """``--side-rest C1,C2,C3`` as three numbers (1/R0)."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise click.UsageError(f"--side-rest {text!r} is not allowed: give three numbers C1,C2,C3 in 1/R0 "
+                               "(in-plane, out-of-plane and twist natural curvatures of the sides)")
+    return values
 
 
 def build_specs(values: RingValues, given: frozenset[str] | None = None):
@@ -134,7 +151,8 @@ def build_specs(values: RingValues, given: frozenset[str] | None = None):
     try:
         ring = build_ring(family, sides=values.sides, curvature=values.curvature, R0=values.R0 * MM,
                           corner_radius=values.corner_radius * MM, size=values.size, layers=values.layers,
-                          layer_offset=values.height * MM, chain=values.ring_file)
+                          layer_offset=values.height * MM, chain=values.ring_file,
+                          side_rest=_side_rest(values.side_rest))
         section = Section(thickness=values.thickness * MM, height=values.height * MM)
         material = Material(youngs_modulus=values.E * GPA, poisson_ratio=values.nu)
         check_validity(ring, section)

@@ -63,13 +63,17 @@ def ring_family_options(f):
         click.option("--ring-file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
                      help="A general ring: JSON chain of arcs and lines (see README)."),
         click.option("--eight", is_flag=True, help="The 8-shaped ring that folds into one straight-line loop."),
+        click.option("--side-rest", type=str, default=None, metavar="C1,C2,C3",
+                     help="Natural curvatures of the polygon's sides in 1/R0: in-plane, out-of-plane, twist "
+                          "(default: c,0,0, the stress-free flat ring). A rest shape the models do not fold yet; "
+                          "ringfold template makes it."),
     ])
     return ring_section_material_options(f)
 
 
 #: The keyword names the ring options give a command function.
 RING_OPTION_NAMES = ("sides", "circle", "curvature", "R0", "corner_radius", "thickness", "height", "E", "nu", "size",
-                     "layers", "ring_file", "eight")
+                     "layers", "ring_file", "eight", "side_rest")
 
 
 def pop_ring_values(kwargs: dict) -> RingValues:
