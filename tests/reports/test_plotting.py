@@ -264,3 +264,27 @@ def test_core_package_does_not_import_plotting():
 def test_axes_type_returned_when_given(concave):
     ax = Figure().add_subplot()
     assert isinstance(plotting.plot_energy(concave, ax=ax), Axes)
+
+
+def test_figures_drawn_in_a_forked_copy_are_the_same_files(straight, tmp_path, monkeypatch):
+    """``processes=2`` draws the snapshots in a forked child: byte-for-byte the files of the
+    sequential run; and when the child fails, the parent draws its figure itself."""
+    import os
+
+    from ringfold.plotting import fold as plotting_fold
+
+    monkeypatch.setattr(plotting_fold, "_can_fork", lambda: True)
+    sequential = plotting.save_figures(straight, tmp_path / "one")
+    forked = plotting.save_figures(straight, tmp_path / "two", processes=2)
+    assert {name: p.read_bytes() for name, p in sequential.items()} == \
+        {name: p.read_bytes() for name, p in forked.items()}
+
+    def failing_child(result, makers, paths):
+        pid = os.fork()
+        if pid == 0:
+            os._exit(1)
+        return pid
+
+    monkeypatch.setattr(plotting_fold, "_fork_drawing", failing_child)
+    recovered = plotting.save_figures(straight, tmp_path / "three", processes=2)
+    assert recovered["snapshots"].read_bytes() == sequential["snapshots"].read_bytes()

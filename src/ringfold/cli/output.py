@@ -297,7 +297,7 @@ def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, 
     if figures:
         from ..plotting import save_figures
 
-        for path in save_figures(result, out_dir).values():
+        for path in save_figures(result, out_dir, processes=2).values():
             files[path.name] = path
     return files
 

@@ -436,7 +436,7 @@ def plot_fold_report(result: FoldResult) -> Figure:
     return fig
 
 
-def save_figures(result: FoldResult, folder) -> dict[str, Path]:
+def save_figures(result: FoldResult, folder, *, processes: int = 1) -> dict[str, Path]:
     """Write the standard figures of a fold as PNG files.
 
     Parameters
@@ -445,6 +445,12 @@ def save_figures(result: FoldResult, folder) -> dict[str, Path]:
         A stored fold.
     folder
         Directory (created with its parents if missing).
+    processes
+        ``2``: draw the snapshots figure (the slowest) in a forked copy of this process
+        while this one draws the other three, about halving the wall time on two free
+        cores. Only where forking is safe: a POSIX system and a process running no other
+        thread (a command-line run, not a server or a Dask worker); otherwise, or if the
+        copy fails, everything is drawn here. The files are the same either way.
 
     Returns
     -------
@@ -456,7 +462,43 @@ def save_figures(result: FoldResult, folder) -> dict[str, Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     makers = {"moment": plot_moment, "energy": plot_energy, "shapes": plot_shapes, "snapshots": plot_snapshots}
-    paths = {}
+    paths = {name: folder / f"{name}.png" for name in makers}
+    elsewhere = ("snapshots",) if processes > 1 and _can_fork() else ()
+    child = _fork_drawing(result, {name: makers[name] for name in elsewhere}, paths) if elsewhere else None
     for name, make in makers.items():
-        paths[name] = save_figure(make(result), folder / f"{name}.png")
+        if name not in elsewhere:
+            save_figure(make(result), paths[name])
+    if child is not None:
+        import os
+
+        _, status = os.waitpid(child, 0)
+        if status != 0:  # the copy failed: draw its figures here
+            for name in elsewhere:
+                save_figure(makers[name](result), paths[name])
     return paths
+
+
+def _can_fork() -> bool:
+    import os
+    import threading
+
+    return hasattr(os, "fork") and threading.active_count() == 1
+
+
+def _fork_drawing(result: FoldResult, makers: dict, paths: dict) -> int | None:
+    """Draw ``makers``' figures in a forked child; its process id (``None`` if it could not start)."""
+    import os
+
+    try:
+        pid = os.fork()
+    except OSError:
+        return None
+    if pid:
+        return pid
+    code = 1
+    try:  # the child: draw, write (atomically) and leave without running the parent's exit handlers
+        for name, make in makers.items():
+            save_figure(make(result), paths[name])
+        code = 0
+    finally:
+        os._exit(code)
