@@ -97,3 +97,31 @@ def test_polygon_sides_resting_out_of_plane_make_a_3d_rest_shape_with_stress_fre
         [0.0, 4.0, 0.0, 4.0, 0.0, 4.0]
     with pytest.raises(ValueError, match="one triple"):
         PolygonRing(6, -1.0, side_rest=[(0.0, 0.0, 0.0)] * 5)
+
+
+@pytest.mark.parametrize("ring", FLAT_RINGS[:3], ids=lambda r: r.description)
+def test_discrete_rest_curvatures_of_a_stress_free_ring_are_the_full_ring_models_own(ring):
+    """On the full-ring model's mesh, the rest curvatures from the rest shape equal those the
+    model takes from the flat, closed ring's edge frames (to round-off)."""
+    from ringfold.der import DEROptions
+    from ringfold.der.model import DiscreteRingProblem
+    from ringfold.rest_shape import discrete_rest_curvatures
+
+    problem = DiscreteRingProblem(ring, 0.77, 12.3, 1e4, DEROptions(nodes=120))
+    np.testing.assert_allclose(discrete_rest_curvatures(ring, problem.s_nodes), problem.Kbar, atol=1e-12)
+
+
+def test_discrete_rest_curvatures_of_strips_straight_and_curved_out_of_plane():
+    from ringfold.rest_shape import discrete_rest_curvatures
+
+    R = 0.2
+    s_nodes = np.linspace(0.0, 2 * math.pi * R, 101)[:-1]
+    straight = _one_piece_ring((0.0, 0.0, 0.0), R)
+    assert np.abs(discrete_rest_curvatures(straight, s_nodes)).max() < 1e-13
+    k2 = 3.0  # 1/m
+    bent = _one_piece_ring((0.0, k2, 0.0), R)
+    K = discrete_rest_curvatures(bent, s_nodes)
+    ell = s_nodes[1] - s_nodes[0]
+    # a chord-frame rod on an arc of curvature k: consecutive chords turn by k * ell about e2
+    np.testing.assert_allclose(K[:, 1], 2 * math.sin(0.5 * k2 * ell), rtol=1e-12)
+    assert np.abs(K[:, [0, 2]]).max() < 1e-13
