@@ -35,6 +35,7 @@ __all__ = [
     "end_contacts",
     "folded_shape",
     "folded_side_curvature",
+    "end_turns",
     "force_free_folded_energy",
     "frame_indices",
     "path_passages",
@@ -322,14 +323,36 @@ def folded_shape(result: FoldResult, index: int = -1, *,
     )
 
 
-def force_free_folded_energy(result: FoldResult) -> float:
-    """Energy ``8 pi^2 alpha R0 / L_ring`` of the force-free folded ring (normalized, SPEC 6).
+def force_free_folded_energy(result: FoldResult, turns: int = 3) -> float:
+    """Energy of the ring's force-free flat state that turns ``turns`` times (normalized, SPEC 6, 8).
 
-    A ring that folds ends at ``theta = pi`` in a flat state whose curvature is the natural
-    one shifted by ``4 pi / L_ring`` everywhere; this is its bending energy, from the stored
-    stiffness and ring length alone.
+    Force-free (no internal force) and flat, the ring carries a uniform bending moment, so
+    its curvature is the natural one shifted by the same ``m`` everywhere, and the turning
+    fixes ``m = (2 pi turns - int k1_0 ds) / L_ring``: ``U = alpha m^2 L_ring / 2`` plus the
+    energy of straightening any out-of-plane or twisted rest shape,
+    ``int (beta k2_0^2 + k3_0^2) ds / 2``. For a stress-free ring (``int k1_0 ds = 2 pi``) folded
+    into three loops this is ``8 pi^2 alpha R0 / L_ring``; for a naturally straight strip
+    closed into a circle, ``alpha L_bar (2 pi turns / L_bar)^2 / 2``. From the stored
+    stiffness and ring alone.
     """
-    return 8.0 * math.pi**2 * result.stiffness.alpha / result.ring_length_bar
+    alpha = result.stiffness.alpha
+    ring = result.ring
+    if ring.stress_free and turns == 3:
+        return 8.0 * math.pi**2 * alpha / result.ring_length_bar
+    natural = np.array([seg.natural_curvatures for seg in ring.segments]) * ring.R0
+    lengths = np.array([seg.length for seg in ring.segments]) / ring.R0
+    m = (2.0 * math.pi * turns - float(natural[:, 0] @ lengths)) / result.ring_length_bar
+    rest = 0.5 * float((result.stiffness.beta * natural[:, 1] ** 2 + natural[:, 2] ** 2) @ lengths)
+    return 0.5 * alpha * m * m * result.ring_length_bar + rest
+
+
+def end_turns(result: FoldResult) -> int:
+    """How many times the last path point's centreline turns, counted in the material frame
+    (``int k1 ds / 2 pi`` round the ring, rounded: a whole number for a flat closed state)."""
+    k1 = result.curvature_bar[-1][:, 0]
+    s = np.append(result.node_s, result.ring.length) / result.ring.R0
+    k1 = np.append(k1, k1[0])
+    return int(round(float(np.sum(0.5 * (k1[1:] + k1[:-1]) * np.diff(s))) / (2.0 * math.pi)))
 
 
 def frame_indices(result: FoldResult, frames: int = 36) -> np.ndarray:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import math
 
-from .analysis import force_free_folded_energy
+from .analysis import end_turns, force_free_folded_energy
 from .continuation import ContinuationSettings
 from .der.options import DEROptions
 from .fe.options import FEOptions, ModelPart
@@ -147,11 +147,6 @@ class ModelNotApplicable(ValueError):
         return f"{self.ring.description}: {self.reason}; {remedy}"
 
 
-#: Models that fold only stress-free flat rings (every segment's natural curvatures are its
-#: assembled ones).
-_STRESS_FREE_ONLY = frozenset({Model.ROD, Model.DER, Model.FE})
-
-
 def check_applicable(ring: Ring, model: Model | str, options: ModelOptions | None = None) -> None:
     """Raise :class:`ModelNotApplicable` when ``model`` cannot fold ``ring`` with ``options``.
 
@@ -160,10 +155,13 @@ def check_applicable(ring: Ring, model: Model | str, options: ModelOptions | Non
     ``FEOptions(part="full")``, does not). The full-ring model folds any ring.
     """
     model = Model(model)
-    if not ring.stress_free and model in _STRESS_FREE_ONLY:
+    if model is Model.FE and not ring.stress_free:
         raise ModelNotApplicable(model, ring, "the ring has natural curvatures that differ from its flat, closed "
-                                 "shape (prestress or a 3D rest shape), which this model does not take yet; it "
-                                 "folds stress-free flat rings", other_model=False)
+                                 "shape (prestress or a 3D rest shape), which the finite-element model does not "
+                                 "take yet")
+    if model is Model.ROD and any(seg.natural_curvatures[1:] != (0.0, 0.0) for seg in ring.segments):
+        raise ModelNotApplicable(model, ring, "the ring has out-of-plane natural curvature or natural twist; the "
+                                 "rod model folds rings resting in their plane (in-plane prestress included)")
     if model is Model.ROD and not ring.has_double_mirror_symmetry:
         raise ModelNotApplicable(model, ring, _SYMMETRY_REASON.format(what="rod model"))
     if model is Model.FE and not ring.has_double_mirror_symmetry:
@@ -235,7 +233,8 @@ def _guarded(result: FoldResult, tolerance: float) -> FoldResult:
     scale = float(max(abs(p.moment_bar).max(), 1e-300))
     if abs(p.moment_bar[-1]) > 1e-3 * scale:
         return result  # held by a moment at pi: not the force-free state, nothing to check
-    exact = force_free_folded_energy(result)
+    turns = 3 if result.ring.stress_free else abs(end_turns(result))
+    exact = force_free_folded_energy(result, turns)
     error = abs(p.energy_bar[-1] / exact - 1.0)
     if error <= tolerance:
         return result
@@ -243,7 +242,7 @@ def _guarded(result: FoldResult, tolerance: float) -> FoldResult:
 
     return replace(result, status=FoldStatus.CHECK_FAILED,
                    message=f"the fold ends force-free at theta = pi with U_bar = {p.energy_bar[-1]:.6g}, but the "
-                           f"force-free folded state has U_bar = 8 pi^2 alpha R0 / L_ring = {exact:.6g} (off by "
+                           f"force-free flat state of {turns} turns has U_bar = {exact:.6g} (off by "
                            f"{100 * error:.3g} %, more than the model's {100 * tolerance:g} %): the result is not "
                            "trustworthy (discretization too coarse for the geometry?)")
 

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ringfold import ArcChainRing, CircleRing, PolygonRing, fold
-from ringfold.fold import ModelNotApplicable
+from ringfold import ArcChainRing, CircleRing, PolygonRing
 from ringfold.geometry import Segment, SegmentKind
 from ringfold.rest_shape import rest_shape
 
@@ -62,12 +61,6 @@ def test_constant_natural_curvatures_rest_as_a_helix(natural):
     ds = np.diff(shape.s)
     r = kappa / w**2
     np.testing.assert_allclose(distances, 2 * r * np.sin(0.5 * w * ds), rtol=1e-9)
-
-
-def test_models_refuse_a_ring_that_is_not_stress_free_with_the_reason():
-    ring = _one_piece_ring((0.0, 0.0, 0.0))
-    with pytest.raises(ModelNotApplicable, match="natural curvatures that differ from its flat, closed shape"):
-        fold(ring, model="der")
 
 
 def test_natural_curvatures_equal_to_the_assembled_ones_are_the_stress_free_ring():

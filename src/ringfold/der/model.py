@@ -40,6 +40,7 @@ import scipy.sparse.csgraph
 
 from ..continuation import Evaluation
 from ..geometry import Ring
+from ..rest_shape import discrete_rest_curvatures
 from ..rotations import (
     frames_from_quaternions,
     quaternion_from_frame,
@@ -228,7 +229,10 @@ class DiscreteRingProblem:
         self.ell = ell
         self.lvor = 0.5 * (ell + np.roll(ell, 1))
         self.Xbar, self.Qbar = X, Qbar
-        Kbar = K.vertex_curvatures(Qbar, wrap)
+        if ring.stress_free:
+            Kbar = K.vertex_curvatures(Qbar, wrap)
+        else:  # prestressed or resting in 3D: the natural curvatures come from the strip's rest shape
+            Kbar = discrete_rest_curvatures(ring, s_nodes)
         if options.perturbation:
             Kbar = Kbar.copy()
             Kbar[:, 0] += options.perturbation * self.lvor * np.sin(2 * math.pi * s_nodes / ring.length + 0.25 * math.pi)

@@ -49,10 +49,11 @@ class QuarterRodProblem:
         self.beta = float(beta)
         self.options = options
         self.lengths = np.array([s.length / R0 for s in segments])
-        self.k10 = np.array([s.curvature * R0 for s in segments])
+        self.k10 = np.array([s.natural_curvatures[0] * R0 for s in segments])  # natural, in the energy
+        self.k_assembled = np.array([s.curvature * R0 for s in segments])  # of the flat, closed ring
         self.kinds = tuple(s.kind for s in segments)
         steps = []
-        for L, k in zip(self.lengths, self.k10):
+        for L, k in zip(self.lengths, np.maximum(np.abs(self.k10), np.abs(self.k_assembled))):
             n = max(math.ceil(L / options.max_step_length), math.ceil(abs(k) * L / options.max_step_turning))
             steps.append(max(options.min_steps, n) if L > 0 else 1)
         self.nsteps = np.array(steps, dtype=np.int64)
@@ -77,12 +78,13 @@ class QuarterRodProblem:
 
     # --- helpers ------------------------------------------------------------------
     def deployed_guess(self) -> np.ndarray:
-        """Start values of every segment for the flat, stress-free ring (``theta = 0``)."""
+        """Start values of every segment for the flat, closed ring (``theta = 0``; an equilibrium
+        when the ring is stress-free or, by symmetry, a prestressed circle)."""
         X = np.zeros(self.size)
         # S: on +E2 with tangent +E3 (frame = identity); heading psi measured from E3 towards -E2
         y, z = float(self.ring.symmetric_point[1] / self.ring.R0), 0.0
         psi = 0.0
-        for j, (L, k) in enumerate(zip(self.lengths, self.k10)):
+        for j, (L, k) in enumerate(zip(self.lengths, self.k_assembled)):
             base = K.NSTATE * j
             X[base + K.IDX_K1] = k
             X[base + K.IDX_P2], X[base + K.IDX_P2 + 1] = y, z

@@ -1,0 +1,91 @@
+"""Prestressed rings: a naturally straight strip closed into a circle (SPEC 8).
+
+Closed forms: the deployed circle stores ``U_bar = alpha L_bar (2 pi / L_bar)^2 / 2`` and the
+three-covered circle nine times that. Folded by the two-point rotation, the strip (which has
+no preferred sense of curvature) turns inside out: at ``theta = pi`` it is the everted circle,
+force-free again, with the deployed energy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ringfold import ArcChainRing, DEROptions, Material, Model, PolygonRing, Section, Stiffness, fold
+from ringfold.analysis import end_turns, force_free_folded_energy
+from ringfold.fold import ModelNotApplicable
+from ringfold.geometry import Segment, SegmentKind
+
+R0 = 0.2
+
+
+def _straight_strip_circle() -> ArcChainRing:
+    return ArcChainRing(pieces=(Segment(2 * math.pi * R0, 1 / R0, SegmentKind.ARC, natural=(0.0, 0.0, 0.0)),),
+                        R0=R0, symmetric=True, name="naturally straight strip closed into a circle")
+
+
+def _closed_form(covers: int) -> float:
+    alpha = Stiffness(Section(), Material()).alpha
+    L_bar = 2 * math.pi
+    return alpha * L_bar * (2 * math.pi * covers / L_bar) ** 2 / 2
+
+
+def test_the_deployed_prestressed_circle_stores_its_closed_form_energy_in_both_models():
+    from ringfold.continuation import newton
+    from ringfold.der.model import DiscreteRingProblem
+    from ringfold.der.solve import stretch_stiffness_bar
+
+    ring = _straight_strip_circle()
+    exact = _closed_form(1)
+    stiffness = Stiffness(Section(), Material())
+    k_s = stretch_stiffness_bar(ring, Section(), Material(), stiffness)
+    errors = []
+    for nodes in (120, 240):
+        problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, DEROptions(nodes=nodes))
+        # the closed circle, with its quaternion norms settled by the gauge term
+        solved = newton(problem, problem.deployed_guess(), 0.0)
+        assert solved.converged and solved.residual_norm < 1e-7  # (the gradient scale is ~20)
+        errors.append(abs(solved.evaluation.observables[1] / exact - 1))
+    assert errors[1] < 1e-4 and math.log2(errors[0] / errors[1]) > 1.9, errors
+    assert force_free_folded_energy(fold(ring), turns=1) == pytest.approx(exact, rel=1e-14)
+
+
+def test_the_three_covered_prestressed_circle_stores_nine_times_the_deployed_energy():
+    from ringfold.states.der import covered_circle_state
+
+    ring = _straight_strip_circle()
+    exact = _closed_form(3)
+    assert exact == pytest.approx(9 * _closed_form(1), rel=1e-14)
+    errors = [abs(covered_circle_state(ring, covers=3, nodes=n).energy_bar / exact - 1) for n in (120, 240)]
+    assert errors[1] < 1e-3 and math.log2(errors[0] / errors[1]) > 1.9, errors
+
+
+def test_the_rod_folds_the_prestressed_circle_inside_out():
+    result = fold(_straight_strip_circle())
+    p = result.path
+    assert result.status.ok and p.theta[-1] == pytest.approx(math.pi)
+    assert p.energy_bar[0] == pytest.approx(_closed_form(1), rel=1e-7)
+    assert abs(end_turns(result)) == 1 and p.energy_bar[-1] == pytest.approx(_closed_form(1), rel=1e-7)
+    assert abs(p.moment_bar[-1]) < 1e-6 * p.moment_bar.max()
+
+
+@pytest.mark.slow
+def test_the_prestressed_circle_folds_the_same_in_both_models():
+    """The full ring's peak moment converges to the rod's (second order in the edge length)."""
+    ring = _straight_strip_circle()
+    peak_rod = fold(ring).path.moment_bar.max()
+    errors = []
+    for nodes in (60, 120):
+        der = fold(ring, model=Model.DER, options=DEROptions(nodes=nodes))
+        assert der.status.ok and abs(end_turns(der)) == 1
+        errors.append(abs(der.path.moment_bar.max() / peak_rod - 1))
+    assert errors[1] < 0.02 and math.log2(errors[0] / errors[1]) > 1.5, errors
+
+
+def test_the_rod_model_takes_in_plane_prestress_only():
+    with pytest.raises(ModelNotApplicable, match="out-of-plane natural curvature or natural twist"):
+        fold(PolygonRing(6, -1.0, side_rest=(-1.0, 0.5, 0.0)))
+    with pytest.raises(ModelNotApplicable, match="finite-element model does not take"):
+        fold(_straight_strip_circle(), model=Model.FE)
