@@ -259,3 +259,146 @@ def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
         out[row:row + nsteps[j] + 1] = block
         row += nsteps[j] + 1
     return out
+
+
+@njit(cache=True, fastmath=False)
+def integrate_segment_state(y0, k10, length, nsteps, alpha, beta, y_end):
+    """:func:`integrate_segment` without the sensitivities: the same RK4 arithmetic on the
+    state alone (bitwise the same ``y_end``), about a tenth of the cost."""
+    n = WIDTH
+    y = np.zeros(n)
+    y[:NSTATE] = y0
+    h = length / nsteps
+    k1y = np.empty(n); k2y = np.empty(n); k3y = np.empty(n); k4y = np.empty(n)
+    ys = np.empty(n)
+    for _ in range(nsteps):
+        _rhs(y, k10, alpha, beta, k1y)
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * k1y[i]
+        _rhs(ys, k10, alpha, beta, k2y)
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * k2y[i]
+        _rhs(ys, k10, alpha, beta, k3y)
+        for i in range(n):
+            ys[i] = y[i] + h * k3y[i]
+        _rhs(ys, k10, alpha, beta, k4y)
+        w = h / 6.0
+        for i in range(n):
+            y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
+    y_end[:] = y
+
+
+@njit(cache=True, fastmath=False)
+def quarter_residual(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R):
+    """The residual ``R`` of :func:`quarter_system` alone (no Jacobian, no observables):
+    the same arithmetic, so the same values bit for bit."""
+    m = lengths.shape[0]
+    R[:] = 0.0
+    y_end = np.empty(WIDTH)
+    row = 0
+    if bc_mode == BC_FORCE_FREE:
+        comps = (0, 1, 2, 6, 8, 5, 10, 11)
+    else:
+        comps = (1, 6, 8, 5, 10, 11, -1, -1)
+    for comp in comps:
+        if comp >= 0:
+            R[row] = X[comp]
+            row += 1
+    qA = np.empty(4)
+    dqA = np.empty(4)
+    for j in range(m):
+        col = NSTATE * j
+        integrate_segment_state(X[col:col + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta, y_end)
+        if j < m - 1:
+            nxt = col + NSTATE
+            for i in range(NSTATE):
+                v = y_end[i] - X[nxt + i]
+                if i == IDX_K1:
+                    v += k10s[j + 1] - k10s[j]
+                R[row + i] = v
+            row += NSTATE
+        else:
+            loading_quaternion(theta, qA, dqA)
+            if bc_mode == BC_LITERAL:
+                for i in (0, 1):
+                    R[row] = y_end[i]
+                    row += 1
+            R[row] = y_end[IDX_P2]
+            row += 1
+            for i in range(4):
+                R[row] = y_end[IDX_Q0 + i] - qA[i]
+                row += 1
+
+
+@njit(cache=True, fastmath=False)
+def quarter_states_many(Xs, lengths, k10s, nsteps, alpha, beta):
+    """:func:`quarter_states` of every row of ``Xs`` (``p x 13 m``): ``(p, nodes, WIDTH)``."""
+    p = Xs.shape[0]
+    m = lengths.shape[0]
+    total = 0
+    for j in range(m):
+        total += nsteps[j] + 1
+    out = np.empty((p, total, WIDTH))
+    for k in range(p):
+        out[k] = quarter_states(Xs[k], lengths, k10s, nsteps, alpha, beta)
+    return out
+
+
+@njit(cache=True, fastmath=False)
+def full_ring_images(states, R0):
+    """Points (m), frames and curvatures of the whole ring from quarter states (see
+    :func:`ringfold.rod.solve.full_ring`, which documents the four mirror images).
+
+    ``states`` is ``(p, nq, WIDTH)`` with the duplicated joint nodes removed. The ring has
+    ``4 (nq - 1)`` nodes from ``A`` counterclockwise: ``A -> S'`` (mirror ``p2 -> -p2``,
+    reversed), ``S' -> B`` (rotation by pi about ``E1``), ``B -> S`` (mirror ``p3 -> -p3``,
+    reversed), ``S -> A`` (the quarter itself); each quarter without its last node.
+    Frames have rows ``e1, e2, e3`` from the normalised quaternion, as
+    :func:`ringfold.rotations.frames_from_quaternions`.
+    """
+    p, nq = states.shape[0], states.shape[1]
+    q4 = nq - 1
+    n = 4 * q4
+    pts = np.empty((p, n, 3))
+    frs = np.empty((p, n, 3, 3))
+    kap = np.empty((p, n, 3))
+    F = np.empty((3, 3))
+    for a in range(p):
+        for j in range(nq):
+            y = states[a, j]
+            qn = np.sqrt(y[9] * y[9] + y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+            q0, q1, q2, q3 = y[9] / qn, y[10] / qn, y[11] / qn, y[12] / qn
+            F[0, 0] = 2 * (q0 * q0 + q1 * q1 - 0.5); F[0, 1] = 2 * (q1 * q2 + q0 * q3); F[0, 2] = 2 * (q1 * q3 - q0 * q2)
+            F[1, 0] = 2 * (q1 * q2 - q0 * q3); F[1, 1] = 2 * (q0 * q0 + q2 * q2 - 0.5); F[1, 2] = 2 * (q2 * q3 + q0 * q1)
+            F[2, 0] = 2 * (q1 * q3 + q0 * q2); F[2, 1] = 2 * (q2 * q3 - q0 * q1); F[2, 2] = 2 * (q0 * q0 + q3 * q3 - 0.5)
+            px, py, pz = y[6] * R0, y[7] * R0, y[8] * R0
+            k1, k2, k3 = y[3], y[4], y[5]
+            # quarter 1, A -> S': reversed mirror p2 -> -p2, node index q4 - j (drop j = 0)
+            if j > 0:
+                i = q4 - j
+                pts[a, i, 0] = px; pts[a, i, 1] = -py; pts[a, i, 2] = pz
+                for r in range(3):
+                    fr = -1.0 if r == 2 else 1.0
+                    frs[a, i, r, 0] = fr * F[r, 0]; frs[a, i, r, 1] = -fr * F[r, 1]; frs[a, i, r, 2] = fr * F[r, 2]
+                kap[a, i, 0] = k1; kap[a, i, 1] = k2; kap[a, i, 2] = -k3
+                # quarter 3, B -> S: reversed mirror p3 -> -p3
+                i = 2 * q4 + q4 - j
+                pts[a, i, 0] = px; pts[a, i, 1] = py; pts[a, i, 2] = -pz
+                for r in range(3):
+                    fr = -1.0 if r == 2 else 1.0
+                    frs[a, i, r, 0] = fr * F[r, 0]; frs[a, i, r, 1] = fr * F[r, 1]; frs[a, i, r, 2] = -fr * F[r, 2]
+                kap[a, i, 0] = k1; kap[a, i, 1] = k2; kap[a, i, 2] = -k3
+            if j < q4:
+                # quarter 2, S' -> B: rotation by pi about E1
+                i = q4 + j
+                pts[a, i, 0] = px; pts[a, i, 1] = -py; pts[a, i, 2] = -pz
+                for r in range(3):
+                    frs[a, i, r, 0] = F[r, 0]; frs[a, i, r, 1] = -F[r, 1]; frs[a, i, r, 2] = -F[r, 2]
+                kap[a, i, 0] = k1; kap[a, i, 1] = k2; kap[a, i, 2] = k3
+                # quarter 4, S -> A: the quarter itself
+                i = 3 * q4 + j
+                pts[a, i, 0] = px; pts[a, i, 1] = py; pts[a, i, 2] = pz
+                for r in range(3):
+                    frs[a, i, r, 0] = F[r, 0]; frs[a, i, r, 1] = F[r, 1]; frs[a, i, r, 2] = F[r, 2]
+                kap[a, i, 0] = k1; kap[a, i, 1] = k2; kap[a, i, 2] = k3
+    return pts, frs, kap

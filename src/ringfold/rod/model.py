@@ -75,6 +75,16 @@ class QuarterRodProblem:
         return Evaluation(self._R.copy(), self._J.copy(), self._Jt.copy(), self._obs.copy(), self._dobs.copy(),
                           np.zeros(2))
 
+    def residual(self, X: np.ndarray, theta: float) -> np.ndarray:
+        """The residual of :meth:`evaluate` alone (the same values bit for bit, a tenth of the cost).
+
+        Its presence lets the continuation engine iterate its corrector on a reused
+        factorisation (chord Newton) and evaluate the Jacobian once per accepted point.
+        """
+        R = np.empty(self.size)
+        K.quarter_residual(X, float(theta), self.lengths, self.k10, self.nsteps, self.alpha, self.beta, self._bc, R)
+        return R
+
     # --- helpers ------------------------------------------------------------------
     def deployed_guess(self) -> np.ndarray:
         """Start values of every segment for the flat, stress-free ring (``theta = 0``)."""
@@ -102,6 +112,11 @@ class QuarterRodProblem:
         """States ``(nodes, K.WIDTH)`` at every RK4 node of the quarter, segment after segment."""
         return K.quarter_states(np.ascontiguousarray(X, dtype=float), self.lengths, self.k10, self.nsteps,
                                 self.alpha, self.beta)
+
+    def states_many(self, Xs: np.ndarray) -> np.ndarray:
+        """:meth:`states` of every row of ``Xs`` at once: ``(len(Xs), nodes, K.WIDTH)``."""
+        Xs = np.ascontiguousarray(Xs, dtype=float).reshape(-1, self.size)
+        return K.quarter_states_many(Xs, self.lengths, self.k10, self.nsteps, self.alpha, self.beta)
 
     def node_layout(self) -> tuple[np.ndarray, np.ndarray]:
         """Arc length from ``S`` (normalized) and segment index of every node of :meth:`states`."""

@@ -25,7 +25,7 @@ from .options import RodOptions
 __all__ = ["solve"]
 
 
-def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
+def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float, compiled: bool = True):
     """Rebuild the whole ring from the quarter ``S -> A`` for all path points at once.
 
     The symmetric path keeps two mirror planes: ``p2 -> -p2`` (through ``A`` and ``B``)
@@ -41,6 +41,10 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
     node_s : (nodes,) ndarray
         Normalized arc length of the quarter nodes from ``S``.
 
+    compiled
+        Build the images in one compiled loop (:func:`~ringfold.rod._kernels.full_ring_images`);
+        ``False``: the numpy expressions below (the reference it is tested against).
+
     Returns
     -------
     s : (n,) arc length from ``A`` (m); points (p, n, 3) in m; frames (p, n, 3, 3);
@@ -51,6 +55,12 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float):
     keep[1:] = np.diff(node_s) > 0.0
     s_q = node_s[keep]
     y = states[:, keep]
+    if compiled:
+        Lq = s_q[-1]
+        rev = slice(None, None, -1)
+        s = np.concatenate([(Lq - s_q[rev])[:-1], (Lq + s_q)[:-1], (3 * Lq - s_q[rev])[:-1], (3 * Lq + s_q)[:-1]])
+        pts, frs, kap = K.full_ring_images(np.ascontiguousarray(y), float(R0))
+        return s * R0, pts, frs, kap
     p = y[..., K.P_SLICE]
     k = y[..., K.K_SLICE]
     F = frames_from_quaternions(y[..., K.Q_SLICE])
@@ -88,11 +98,11 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     guess = problem.deployed_guess()
     # load the compiled kernels (on-disk JIT cache) before the clock starts
     problem.evaluate(guess, 0.0)
-    problem.states(guess)
+    problem.states_many(guess[None, :])
+    problem.residual(guess, 0.0)
     start = time.perf_counter()
     branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
-    states = (np.array([problem.states(x) for x in branch.x]) if len(branch)
-              else np.zeros((0, problem.node_count, K.WIDTH)))
+    states = problem.states_many(branch.x) if len(branch) else np.zeros((0, problem.node_count, K.WIDTH))
     node_s_quarter, node_segment_quarter = problem.node_layout()
     s, points, frames, curvature = full_ring(states, node_s_quarter, ring.R0)
     wall = time.perf_counter() - start
