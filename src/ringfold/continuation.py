@@ -105,6 +105,10 @@ class SpecialPoint:
     lam: float
 
 
+_CORRECTORS = ("auto", "newton", "chord")
+_PREDICTORS = ("auto", "tangent", "quadratic")
+
+
 @dataclass(frozen=True)
 class ContinuationSettings:
     """Step control of :func:`continue_branch` (all lengths in the ``(x, lam)`` metric).
@@ -131,6 +135,27 @@ class ContinuationSettings:
         Steps grow when the corrector needs fewer iterations, shrink when more.
     max_steps
         Hard limit on accepted steps.
+    corrector
+        ``"newton"``: full Newton, the Jacobian evaluated and factorised at every iterate
+        (the original algorithm). ``"chord"``: chord Newton on the factorisation of the
+        bordered Jacobian of the last accepted point (the one the tangent is computed
+        with), the residual alone evaluated per iterate and the Jacobian once per accepted
+        point; full Newton takes over from the predicted point when the chord iteration
+        does not contract by half per iterate. It needs a problem with a
+        ``residual(x, lam)`` method and a dense Jacobian, otherwise it is Newton.
+        ``"auto"`` (default): ``"chord"`` where it applies.
+    predictor
+        ``"tangent"``: ``(x, lam) + ds t`` (the original algorithm). ``"quadratic"``: plus
+        ``ds^2 / 2`` times the curvature of the path estimated from the last two tangents
+        (``(t_k - t_{k-1}) / h``). ``"auto"`` (default): ``"quadratic"`` where the chord
+        corrector is used, else ``"tangent"``.
+    max_chord_iterations
+        Chord iterations before full Newton takes over.
+
+    With the defaults, problems without ``residual`` or with sparse Jacobians run exactly
+    the original algorithm; ``corrector="newton", predictor="tangent"`` runs it for all.
+    The step control is the same for both correctors except that the chord's iteration
+    count is compared with twice ``target_iterations`` (it converges linearly).
     """
 
     initial_step: float = 0.05
@@ -143,8 +168,18 @@ class ContinuationSettings:
     max_iterations: int = 8
     target_iterations: int = 4
     max_steps: int = 5000
+    corrector: str = "auto"
+    predictor: str = "auto"
+    max_chord_iterations: int = 10
 
     def __post_init__(self) -> None:
+        if self.corrector not in _CORRECTORS:
+            raise ValueError(f"ContinuationSettings.corrector must be one of {_CORRECTORS}, got {self.corrector!r}")
+        if self.predictor not in _PREDICTORS:
+            raise ValueError(f"ContinuationSettings.predictor must be one of {_PREDICTORS}, got {self.predictor!r}")
+        if int(self.max_chord_iterations) < 1:
+            raise ValueError(f"ContinuationSettings.max_chord_iterations must be >= 1, got "
+                             f"{self.max_chord_iterations!r}")
         for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance",
                      "step_tolerance"):
             value = getattr(self, name)
@@ -182,6 +217,9 @@ class Branch:
     status : Status
     message : str
         Why the run ended.
+    evaluations, residual_evaluations : int
+        Calls of the problem's ``evaluate`` (residual and Jacobians) and of its
+        ``residual`` alone (chord corrector).
     """
 
     lam: np.ndarray
@@ -199,6 +237,7 @@ class Branch:
     status: Status = Status.COMPLETED
     message: str = ""
     evaluations: int = 0
+    residual_evaluations: int = 0
 
     def __len__(self) -> int:
         return len(self.lam)
@@ -309,6 +348,216 @@ def det_sign(J) -> int:
             return 0
     sign, _ = np.linalg.slogdet(J)
     return int(np.sign(sign))
+
+
+# --- compiled dense linear algebra (small bordered systems) ------------------------------
+@numba.njit(cache=True)
+def _lu_factor(A: np.ndarray):
+    """In-place LU factorisation with partial pivoting of a square ``A`` (``P A = L U``).
+
+    Returns the pivot rows ``piv`` (row ``k`` was swapped with ``piv[k]``, LAPACK style)
+    and the sign of ``det(A)`` (0 if a pivot is exactly zero; the factorisation then
+    stops there and must not be used for solving).
+    """
+    n = A.shape[0]
+    piv = np.empty(n, dtype=np.int64)
+    sign = 1
+    for k in range(n):
+        p = k
+        amax = abs(A[k, k])
+        for i in range(k + 1, n):
+            v = abs(A[i, k])
+            if v > amax:
+                amax = v
+                p = i
+        piv[k] = p
+        if amax == 0.0 or not np.isfinite(amax):
+            for j in range(k + 1, n):
+                piv[j] = j
+            return piv, 0
+        if p != k:
+            sign = -sign
+            for j in range(n):
+                t = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = t
+        d = A[k, k]
+        if d < 0.0:
+            sign = -sign
+        inv = 1.0 / d
+        for i in range(k + 1, n):
+            f = A[i, k]
+            if f != 0.0:
+                f *= inv
+                A[i, k] = f
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+    return piv, sign
+
+
+@numba.njit(cache=True)
+def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``A x = b`` from :func:`_lu_factor`'s output."""
+    n = LU.shape[0]
+    x = b.copy()
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            t = x[k]
+            x[k] = x[p]
+            x[p] = t
+    for i in range(n):
+        acc = x[i]
+        for j in range(i):
+            acc -= LU[i, j] * x[j]
+        x[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for j in range(i + 1, n):
+            acc -= LU[i, j] * x[j]
+        x[i] = acc / LU[i, i]
+    return x
+
+
+@numba.njit(cache=True)
+def _bordered_lu(J: np.ndarray, jl: np.ndarray, bx: np.ndarray, bl: float):
+    """LU of ``[[J, jl], [bx^T, bl]]`` (built here): ``(LU, piv, sign of its determinant)``."""
+    n = J.shape[0]
+    A = np.empty((n + 1, n + 1))
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = J[i, j]
+        A[i, n] = jl[i]
+        A[n, i] = bx[i]
+    A[n, n] = bl
+    piv, sign = _lu_factor(A)
+    return A, piv, sign
+
+
+class _DenseBorderedLU(NamedTuple):
+    """A factorised bordered matrix ``B = [[J, jl], [bx^T, bl]]`` and its null-vector solve."""
+
+    lu: np.ndarray
+    piv: np.ndarray
+    bx: np.ndarray
+    bl: float
+
+
+def _dense_tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None):
+    """:func:`_tangent_and_det_sign` for a dense ``R_x`` with one compiled LU of the bordered matrix.
+
+    ``v = B^{-1} e_{n+1}`` for ``B = [[R_x, R_lam], [b^T]]`` is the (unnormalised) tangent and,
+    since ``B [[I, v_x], [0, v_lam]] = [[R_x, 0], [b_x^T, 1]]``, ``det(R_x) = det(B) v_lam``:
+    the same factorisation gives the sign of ``det(R_x)``. Returns ``None`` when ``B`` is
+    singular (the caller falls back to the general path), else ``(tangent, sign, lu)``.
+    """
+    n = ev.jac_x.shape[0]
+    if previous is None:
+        bx, bl = np.zeros(n), 1.0
+    else:
+        bx, bl = previous
+    LU, piv, sign_b = _bordered_lu(ev.jac_x, ev.jac_lam, bx, float(bl))
+    if sign_b == 0:
+        return None
+    e = np.zeros(n + 1)
+    e[n] = 1.0
+    v = _lu_solve(LU, piv, e)
+    if not np.all(np.isfinite(v)):
+        return None
+    vl = float(v[n])
+    sign = int(sign_b * (1 if vl > 0.0 else (-1 if vl < 0.0 else 0)))
+    norm = math.sqrt(float(v @ v))
+    t = v / norm
+    tx, tl = t[:n], float(t[n])
+    if previous is None and tl < 0.0:
+        tx, tl = -tx, -tl
+    return (tx, tl), sign, _DenseBorderedLU(LU, piv, np.asarray(bx, dtype=float), float(bl))
+
+
+@numba.njit(cache=True)
+def _chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
+    """One chord iterate in compiled code: the corrector residual's max norm at ``(x, lam)``
+    (``r = R(x, lam)`` given) and, written into ``step_out`` (``n + 1``), the update
+    ``-(B + e_{n+1} u^T)^{-1} [r; g]`` (see :func:`_chord_correct`). Returns ``(max |[r; g]|, max |update|)``."""
+    n = x.shape[0]
+    g = 0.0
+    for i in range(n):
+        g += t[i] * (x[i] - xp[i])
+    g += t[n] * (lam - lp)
+    rn = abs(g)
+    for i in range(n):
+        a = abs(r[i])
+        if a > rn or a != a:
+            rn = a
+    rhs = np.empty(n + 1)
+    for i in range(n):
+        rhs[i] = -r[i]
+    rhs[n] = -g
+    y = _lu_solve(LU, piv, rhs)
+    uy = 0.0
+    for i in range(n + 1):
+        uy += u[i] * y[i]
+    dmax = 0.0
+    for i in range(n + 1):
+        v = y[i] - t[i] * uy
+        step_out[i] = v
+        if abs(v) > dmax or v != v:
+            dmax = abs(v)
+    return rn, dmax
+
+
+def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray, float], lu: _DenseBorderedLU,
+                   tolerance: float, max_iterations: int, step_tolerance: float, counters: list[int]):
+    """Chord Newton for the corrector from the predicted point ``(xp, lp)``.
+
+    The iteration matrix is the factorised bordered Jacobian ``B = [[R_x, R_lam], [b^T]]`` of
+    the last accepted point, whose border ``b`` is the tangent before it; the corrector's
+    last row is the current tangent ``t`` instead, which a Sherman-Morrison correction
+    accounts for exactly: with ``v = B^{-1} e_{n+1}`` parallel to ``t``,
+    ``(B + e_{n+1} (t - b)^T)^{-1} r = y - t ((t - b) . y)`` where ``y = B^{-1} r``.
+    Each iterate costs one ``problem.residual`` and two triangular solves; at convergence the
+    problem is evaluated once (Jacobians for the tangent and the observables). The stopping
+    rules are Newton's (``max |R| <= tolerance`` or an update below ``step_tolerance``).
+    Returns ``None`` when the iteration does not contract by half per iterate (or is not
+    finite) within ``max_iterations``: the caller then runs full Newton.
+    """
+    tx, tl = tangent
+    n = xp.shape[0]
+    t = np.empty(n + 1)
+    t[:n] = tx
+    t[n] = tl
+    u = t.copy()
+    u[:n] -= lu.bx
+    u[n] -= lu.bl
+    x = xp.copy()
+    lam = lp
+    step = np.empty(n + 1)
+    previous = math.inf
+    its = 0
+    for it in range(max_iterations + 1):
+        r = problem.residual(x, lam)
+        counters[1] += 1
+        rn, dmax = _chord_update(lu.lu, lu.piv, t, u, x, lam, xp, lp, r, step)
+        if not math.isfinite(rn):
+            return None
+        if rn <= tolerance:
+            its = it
+            break
+        if it == max_iterations or (it >= 1 and rn > 0.5 * previous) or not math.isfinite(dmax):
+            return None
+        previous = rn
+        x = x + step[:n]
+        lam = lam + float(step[n])
+        if it >= 1 and dmax <= step_tolerance:
+            its = it + 1
+            break
+    ev = problem.evaluate(x, lam)
+    counters[0] += 1
+    g = float(tx @ (x - xp)) + tl * (lam - lp)
+    rn = max(float(np.max(np.abs(ev.residual))) if n else 0.0, abs(g))
+    if not math.isfinite(rn):
+        return None
+    return _NewtonOutcome(x, lam, ev, its, rn, True, "")
 
 
 def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,
@@ -471,7 +720,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         Everything that converged, with a status and reason.
     """
     direction = 1.0 if lam_end >= lam0 else -1.0
-    counter = [0]
+    counter = [0, 0]  # evaluate calls, residual calls
     cols: dict[str, list] = {k: [] for k in ("lam", "s", "x", "tx", "tl", "obs", "obs_ds", "det", "it", "res")}
     special: list[SpecialPoint] = []
 
@@ -490,6 +739,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             det_sign=det, stability_parity=parity.astype(int),
             iterations=np.array(cols["it"], dtype=int), residual_norm=np.array(cols["res"]),
             special_points=special, status=status, message=message, evaluations=counter[0],
+            residual_evaluations=counter[1],
         )
 
     def record(out: _NewtonOutcome, s: float, tangent: tuple[np.ndarray, float], det_sign: int):
@@ -519,12 +769,27 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
                      settings.step_tolerance)
     if not start.converged:
         return finish(Status.START_FAILED, f"start point at {parameter_name} = {lam0} did not converge: {start.reason}")
-    tangent, det = _tangent_and_det_sign(start.evaluation, None)
+    # chord corrector and quadratic predictor where they apply (see ContinuationSettings)
+    chord = (settings.corrector != "newton" and callable(getattr(problem, "residual", None))
+             and not _is_sparse(start.evaluation.jac_x))
+    quadratic = settings.predictor == "quadratic" or (settings.predictor == "auto" and chord)
+
+    def tangent_at(ev: Evaluation, previous):
+        """Tangent, det sign and (chord only) the factorised bordered Jacobian it came from."""
+        if chord:
+            got = _dense_tangent(ev, previous)
+            if got is not None:
+                return got
+        t, sign = _tangent_and_det_sign(ev, previous)
+        return t, sign, None
+
+    tangent, det, lu = tangent_at(start.evaluation, None)
     if direction < 0:
         tangent = (-tangent[0], -tangent[1])
     record(start, 0.0, tangent, det)
     x, lam, s = start.x, start.lam, 0.0
     ds = settings.initial_step
+    last_tangent, last_ds = None, 0.0  # the tangent before the current one and the step between them
 
     for _ in range(settings.max_steps):
         tx, tl = tangent
@@ -534,11 +799,22 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         ds = min(ds, settings.max_step)
         while True:
             xp, lp = x + ds * tx, lam + ds * tl
-            out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations, counter,
-                           settings.step_tolerance)
+            if quadratic and last_tangent is not None:
+                # second-order term of the path, its curvature from the last two tangents
+                c = 0.5 * ds * ds / last_ds
+                xp = xp + c * (tx - last_tangent[0])
+                lp = lp + c * (tl - last_tangent[1])
+            out = None
+            if lu is not None:
+                out = _chord_correct(problem, xp, lp, tangent, lu, settings.tolerance, settings.max_chord_iterations,
+                                     settings.step_tolerance, counter)
+            used_chord = out is not None
+            if out is None:
+                out = _correct(problem, xp, lp, (tx, tl, xp, lp), settings.tolerance, settings.max_iterations,
+                               counter, settings.step_tolerance)
             reason = out.reason
             if out.converged:
-                new_tangent, new_det = _tangent_and_det_sign(out.evaluation, tangent)
+                new_tangent, new_det, new_lu = tangent_at(out.evaluation, tangent)
                 angle = math.acos(min(1.0, max(-1.0, float(new_tangent[0] @ tx + new_tangent[1] * tl))))
                 if abs(out.lam - lam) > 1.2 * settings.max_lam_step:
                     reason = f"the corrector moved {parameter_name} by {abs(out.lam - lam):.3g}"
@@ -562,7 +838,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
                                settings.step_tolerance)
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
-            end_tangent, end_det = _tangent_and_det_sign(end.evaluation, tangent)
+            end_tangent, end_det, _ = tangent_at(end.evaluation, tangent)
             s_end = s + f * ds
             _detect(cols, special, end_tangent, end_det, s_end, end.lam)
             record(end, s_end, end_tangent, end_det)
@@ -574,9 +850,11 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         _detect(cols, special, new_tangent, new_det, s + ds, out.lam)
         s += ds
         record(out, s, new_tangent, new_det)
-        x, lam, tangent = out.x, out.lam, new_tangent
-        # step control: Newton effort and tangent turning
-        factor = (settings.target_iterations / max(out.iterations, 1)) ** 0.5
+        last_tangent, last_ds = tangent, ds
+        x, lam, tangent, lu = out.x, out.lam, new_tangent, new_lu
+        # step control: Newton effort (the chord converges linearly: twice the target) and tangent turning
+        target = settings.target_iterations * (2 if used_chord else 1)
+        factor = (target / max(out.iterations, 1)) ** 0.5
         if angle > settings.max_tangent_angle:
             factor = min(factor, settings.max_tangent_angle / angle)
         ds *= min(2.0, max(0.5, factor))
