@@ -53,8 +53,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import shapely
-from scipy.spatial import cKDTree
+
+# shapely (filled_area) and scipy's KD-tree (find_passages) are imported where they are
+# used, so that importing this module (and the command line's start-up) does not pay for them
 
 __all__ = [
     "Contact",
@@ -360,8 +361,12 @@ def turning_number(points2d: np.ndarray) -> float:
 def _winding_numbers(poly: np.ndarray, queries: np.ndarray) -> np.ndarray:
     """Winding numbers of a closed polygon around many query points.
 
-    Sunday's crossing-count algorithm, vectorised over the queries and done
-    in blocks over the edges.
+    Sunday's crossing-count algorithm: an upward edge with ``ay <= qy < by`` and the
+    query on its left adds one, a downward edge with ``by <= qy < ay`` and the query on
+    its right subtracts one. Only the (edge, query) pairs whose ``y`` ranges overlap are
+    formed (queries sorted by ``y``, each edge's range found by binary search), so the
+    cost is the number of such pairs, not ``len(poly) * len(queries)``; the predicate and
+    its arithmetic are the plain algorithm's.
 
     Parameters
     ----------
@@ -374,6 +379,40 @@ def _winding_numbers(poly: np.ndarray, queries: np.ndarray) -> np.ndarray:
     -------
     numpy.ndarray of int64, shape (m,)
     """
+    m = len(queries)
+    wn = np.zeros(m, dtype=np.int64)
+    if len(poly) < 2 or m == 0:
+        return wn
+    a = np.asarray(poly, dtype=np.float64)
+    b = np.roll(a, -1, axis=0)
+    order = np.argsort(queries[:, 1], kind="stable")
+    qs = queries[order]
+    qy_sorted = qs[:, 1]
+    ay, by = a[:, 1], b[:, 1]
+    upward = ay < by
+    low = np.where(upward, ay, by)
+    high = np.where(upward, by, ay)
+    # queries with low <= qy < high, as a range of the sorted queries
+    first = np.searchsorted(qy_sorted, low, side="left")
+    last = np.searchsorted(qy_sorted, high, side="left")
+    counts = np.maximum(last - first, 0)
+    total = int(counts.sum())
+    if total == 0:
+        return wn
+    edge = np.repeat(np.arange(len(a)), counts)
+    offsets = np.cumsum(counts) - counts
+    q = np.arange(total) - np.repeat(offsets, counts) + np.repeat(first, counts)
+    ax, ay_, bx, by_ = a[edge, 0], a[edge, 1], b[edge, 0], b[edge, 1]
+    qx, qy = qs[q, 0], qs[q, 1]
+    is_left = (bx - ax) * (qy - ay_) - (qx - ax) * (by_ - ay_)
+    up = upward[edge]
+    contrib = np.where(up, (is_left > 0).astype(np.int64), -(is_left < 0).astype(np.int64))
+    wn[order] = np.bincount(q, weights=contrib, minlength=m).astype(np.int64)
+    return wn
+
+
+def _winding_numbers_dense(poly: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """The plain all-pairs version of :func:`_winding_numbers` (the reference it is tested against)."""
     m = len(queries)
     wn = np.zeros(m, dtype=np.int64)
     if len(poly) < 2 or m == 0:
@@ -470,6 +509,8 @@ def filled_area(points2d: np.ndarray, grid_size: float | None = None) -> float:
     diag = _bbox_diagonal(pts)
     if diag == 0.0:
         return 0.0
+    import shapely
+
     closed = np.vstack([pts, pts[:1]])
     line = shapely.LineString(closed)
     if shapely.is_simple(line):
@@ -976,6 +1017,8 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         raise ValueError("every frame must have the same number of points")
     if n < 2 * sep + 2:
         return []
+    from scipy.spatial import cKDTree
+
     out: list[Passage] = []
     for k in range(1, len(frames)):
         P0, P1 = frames[k - 1], frames[k]

@@ -128,3 +128,119 @@ def test_newton_quadratic_convergence():
 def test_bad_settings(kwargs):
     with pytest.raises(ValueError):
         ContinuationSettings(**kwargs)
+
+
+# --- chord corrector, quadratic predictor and the compiled dense LU -------------------------
+from ringfold.continuation import _bordered_lu, _dense_tangent, _lu_factor, _lu_solve, _tangent_and_det_sign  # noqa: E402
+
+
+class CubicWithResidual(Cubic):
+    """:class:`Cubic` that also offers the residual alone: the engine then uses the chord corrector."""
+
+    def __init__(self):
+        self.residual_calls = 0
+
+    def residual(self, X, lam):
+        self.residual_calls += 1
+        return self.evaluate(X, lam).residual
+
+
+def test_compiled_lu_solves_like_numpy_and_gives_the_determinant_sign():
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 5, 17, 53):
+        for trial in range(20):
+            A = rng.standard_normal((n, n))
+            if trial % 4 == 1:  # a permutation matrix times a diagonal: pure pivoting, known parity
+                perm = rng.permutation(n)
+                A = np.eye(n)[perm] * rng.uniform(0.5, 2.0, n) * rng.choice([-1.0, 1.0], n)
+            elif trial % 4 == 2:  # banded with a dense border, like the shooting systems
+                A = np.triu(np.tril(A, 13), -13)
+                A[-1] = rng.standard_normal(n)
+            b = rng.standard_normal(n)
+            LU = A.copy()
+            piv, sign = _lu_factor(LU)
+            x = _lu_solve(LU, piv, b)
+            expected = np.linalg.solve(A, b)
+            assert np.max(np.abs(x - expected)) <= 1e-12 * max(1.0, np.max(np.abs(expected))), (n, trial)
+            assert sign == int(np.sign(np.linalg.slogdet(A)[0])), (n, trial)
+
+
+def test_compiled_lu_reports_an_exactly_singular_matrix():
+    A = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]])
+    _, sign = _lu_factor(A.copy())
+    assert sign == 0
+    Z = np.zeros((4, 4))
+    assert _lu_factor(Z)[1] == 0
+
+
+def test_dense_tangent_matches_the_general_path():
+    rng = np.random.default_rng(3)
+    for trial in range(30):
+        n = 6
+        J = rng.standard_normal((n, n))
+        ev = Evaluation(rng.standard_normal(n), J, rng.standard_normal(n))
+        previous = None if trial % 3 == 0 else (rng.standard_normal(n), float(rng.standard_normal()))
+        (tx, tl), sign, lu = _dense_tangent(ev, previous)
+        (ux, ul), usign = _tangent_and_det_sign(ev, previous)
+        assert sign == usign == int(np.sign(np.linalg.det(J)))
+        assert np.allclose(tx, ux, atol=1e-12) and tl == pytest.approx(ul, abs=1e-12)
+        # the factorisation is that of the bordered matrix
+        bx, bl = previous if previous is not None else (np.zeros(n), 1.0)
+        B = np.block([[J, ev.jac_lam[:, None]], [bx[None, :], np.array([[bl]])]])
+        rhs = rng.standard_normal(n + 1)
+        assert np.allclose(_lu_solve(lu.lu, lu.piv, rhs), np.linalg.solve(B, rhs), atol=1e-10)
+        LU, piv, sb = _bordered_lu(J, ev.jac_lam, bx, bl)
+        assert sb == int(np.sign(np.linalg.det(B)))
+
+
+def test_chord_corrector_follows_the_same_s_curve():
+    x0 = _start_x(-4.0)
+    start = np.array([x0, x0 / 2])
+    classic = continue_branch(Cubic(), start, -4.0, 4.0)
+    problem = CubicWithResidual()
+    chord = continue_branch(problem, start, -4.0, 4.0)
+    assert chord.status is Status.COMPLETED and chord.lam[-1] == 4.0
+    assert problem.residual_calls == chord.residual_evaluations > 0
+    # one evaluation with Jacobians per accepted point (plus the start and end solves), the rest residuals
+    assert chord.evaluations < classic.evaluations
+    assert chord.evaluations <= len(chord) + 8
+    tps = [sp.lam for sp in chord.special_points if sp.kind is SpecialPointKind.TURNING_POINT]
+    assert tps == pytest.approx([2.0, -2.0], abs=1e-5)
+    assert [sp.kind for sp in chord.special_points] == [sp.kind for sp in classic.special_points]
+    assert list(np.unique(chord.stability_parity)) == [0, 1]
+    assert np.all(chord.residual_norm <= 1e-10)
+    # every point is on the curve and the recorded tangents are its tangents
+    x = chord.x[:, 0]
+    assert np.allclose(x**3 - 3 * x - chord.lam, 0.0, atol=1e-10)
+    assert np.allclose(chord.tangent_x[:, 0] * (3 * x**2 - 3), chord.tangent_lam, atol=1e-9)
+    # the same parity pattern along the path: det(R_x) = 3 x^2 - 3
+    assert np.array_equal(chord.det_sign, np.sign(3 * x**2 - 3).astype(int))
+
+
+def test_the_original_algorithm_is_still_available():
+    x0 = _start_x(-4.0)
+    start = np.array([x0, x0 / 2])
+    classic = continue_branch(Cubic(), start, -4.0, 4.0)
+    problem = CubicWithResidual()
+    forced = continue_branch(problem, start, -4.0, 4.0, ContinuationSettings(corrector="newton", predictor="tangent"))
+    assert problem.residual_calls == 0 and forced.residual_evaluations == 0
+    assert np.array_equal(forced.lam, classic.lam) and np.array_equal(forced.x, classic.x)
+    assert forced.evaluations == classic.evaluations
+
+
+def test_quadratic_predictor_path_agrees_with_the_tangent_predictor():
+    x0 = _start_x(-4.0)
+    start = np.array([x0, x0 / 2])
+    a = continue_branch(Cubic(), start, -4.0, 4.0, ContinuationSettings(predictor="tangent"))
+    b = continue_branch(Cubic(), start, -4.0, 4.0, ContinuationSettings(predictor="quadratic"))
+    assert a.status is b.status is Status.COMPLETED
+    # both sample the same curve x^3 - 3x = lam, at similar resolution, with the same folds
+    assert abs(len(a) - len(b)) <= 0.1 * len(a)
+    assert [round(sp.lam, 5) for sp in a.special_points] == [round(sp.lam, 5) for sp in b.special_points]
+    assert np.sum(b.iterations) <= np.sum(a.iterations)
+
+
+@pytest.mark.parametrize("kwargs", [{"corrector": "broyden"}, {"predictor": "cubic"}, {"max_chord_iterations": 0}])
+def test_bad_algorithm_settings(kwargs):
+    with pytest.raises(ValueError):
+        ContinuationSettings(**kwargs)

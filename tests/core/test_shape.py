@@ -534,3 +534,30 @@ def test_a_clearance_counts_only_strands_that_clearly_swap_sides():
     assert shape.find_passages(drift, clearance=0.1) == []
     with pytest.raises(ValueError, match="clearance"):
         shape.find_passages(wide, clearance=-1.0)
+
+
+def test_winding_numbers_by_y_ranges_equal_the_all_pairs_count():
+    from ringfold.shape import _winding_numbers, _winding_numbers_dense
+
+    rng = np.random.default_rng(11)
+    for trial in range(300):
+        n = int(rng.integers(2, 80))
+        poly = rng.standard_normal((n, 2))
+        queries = rng.standard_normal((int(rng.integers(1, 120)), 2))
+        if trial % 3 == 0:  # ties: horizontal edges, queries at vertex heights and on vertices
+            poly = np.round(poly * 3) / 3
+            queries = np.round(np.vstack([queries, poly[: min(n, 7)]]) * 3) / 3
+        assert np.array_equal(_winding_numbers(poly, queries), _winding_numbers_dense(poly, queries)), trial
+    # a three-times-covered circle
+    t = np.linspace(0, 6 * np.pi, 300, endpoint=False)
+    circle = np.c_[np.cos(t), np.sin(t)]
+    assert list(_winding_numbers(circle, np.array([[0.0, 0.0], [2.0, 0.0], [0.3, -0.2]]))) == [3, 0, 3]
+
+
+def test_importing_shape_does_not_import_shapely_or_the_kd_tree():
+    import subprocess
+    import sys
+
+    code = "import sys, ringfold.shape; print('shapely' in sys.modules, 'scipy.spatial' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["False", "False"]

@@ -258,3 +258,47 @@ def test_alpha_beta_enter_as_documented():
     assert pb.alpha == st.alpha and pb.beta == st.beta
     # quarter length and natural curvatures are normalized by R0
     assert 4 * pb.lengths.sum() == pytest.approx(PolygonRing(6, 0.0).length / 0.2, rel=1e-14)
+
+
+# --- the compiled pieces of a fast fold agree with their references --------------------------
+@pytest.mark.parametrize("end", [SymmetricEnd.FORCE_FREE, SymmetricEnd.LITERAL])
+def test_residual_alone_is_the_residual_of_evaluate(end):
+    problem = QuarterRodProblem(PolygonRing(8, 1.3), 1.4, 0.8, RodOptions(symmetric_end=end))
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        X = problem.deployed_guess() + 0.05 * rng.standard_normal(problem.size)
+        theta = float(rng.uniform(0.0, math.pi))
+        assert np.array_equal(problem.residual(X, theta), problem.evaluate(X, theta).residual)
+
+
+def test_states_of_many_points_and_the_compiled_full_ring(folded):
+    from ringfold.rod.solve import full_ring
+
+    result, _ = folded(6, -1.0)
+    problem = QuarterRodProblem(result.ring, result.stiffness.alpha, result.stiffness.beta)
+    X = np.asarray(result.model_data["unknowns"])
+    many = problem.states_many(X)
+    assert all(np.array_equal(many[k], problem.states(X[k])) for k in (0, len(X) // 2, len(X) - 1))
+    node_s = result.model_data["quarter_node_s"]
+    for a, b in zip(full_ring(many, node_s, result.ring.R0, compiled=True),
+                    full_ring(many, node_s, result.ring.R0, compiled=False)):
+        assert a.shape == b.shape and np.max(np.abs(a - b)) <= 1e-15
+
+
+@pytest.mark.parametrize("sides, c", [(6, 0.0), (6, -1.8), (8, 2.0), (None, 0.0)])
+def test_chord_corrector_fold_agrees_with_the_original_algorithm(sides, c):
+    from ringfold import ContinuationSettings
+
+    ring = CircleRing() if sides is None else PolygonRing(sides, c)
+    new = fold(ring)
+    old = fold(ring, continuation=ContinuationSettings(corrector="newton", predictor="tangent"))
+    assert new.status.ok and old.status.ok
+    a, b = summarize(new), summarize(old)
+    # the same discrete equations and step limits: the points differ only where they land
+    assert a.peak_moment == pytest.approx(b.peak_moment, rel=1e-5)
+    assert a.theta_at_peak == pytest.approx(b.theta_at_peak, abs=2e-4)
+    assert a.energy_at_pi == pytest.approx(b.energy_at_pi, rel=1e-10)
+    assert a.packing_ratio == pytest.approx(b.packing_ratio, rel=1e-6)
+    assert a.loops == b.loops and a.state == b.state
+    assert np.max(new.path.residual_norm) <= 1e-10
+    assert abs(len(new.path) - len(old.path)) <= 5
