@@ -799,11 +799,15 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         ds = min(ds, settings.max_step)
         while True:
             xp, lp = x + ds * tx, lam + ds * tl
+            step = ds  # the step along the tangent: t . (new point - last point)
             if quadratic and last_tangent is not None:
                 # second-order term of the path, its curvature from the last two tangents
                 c = 0.5 * ds * ds / last_ds
                 xp = xp + c * (tx - last_tangent[0])
                 lp = lp + c * (tl - last_tangent[1])
+                # the corrector's hyperplane moved along t by c (1 - t . t_prev): keep s the
+                # projected distance, as with the tangent predictor
+                step = ds + c * (1.0 - float(tx @ last_tangent[0]) - tl * last_tangent[1])
             out = None
             if lu is not None:
                 out = _chord_correct(problem, xp, lp, tangent, lu, settings.tolerance, settings.max_chord_iterations,
@@ -839,18 +843,18 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
             end_tangent, end_det, _ = tangent_at(end.evaluation, tangent)
-            s_end = s + f * ds
+            s_end = s + f * step
             _detect(cols, special, end_tangent, end_det, s_end, end.lam)
             record(end, s_end, end_tangent, end_det)
             return finish(Status.COMPLETED, f"reached {parameter_name} = {lam_end:.6g}")
         if (out.lam - lam0) * direction < 0.0:
-            _detect(cols, special, new_tangent, new_det, s + ds, out.lam)
-            record(out, s + ds, new_tangent, new_det)
+            _detect(cols, special, new_tangent, new_det, s + step, out.lam)
+            record(out, s + step, new_tangent, new_det)
             return finish(Status.TURNED_BACK, f"the branch turned back past the start {parameter_name} = {lam0}")
-        _detect(cols, special, new_tangent, new_det, s + ds, out.lam)
-        s += ds
+        _detect(cols, special, new_tangent, new_det, s + step, out.lam)
+        s += step
         record(out, s, new_tangent, new_det)
-        last_tangent, last_ds = tangent, ds
+        last_tangent, last_ds = tangent, step
         x, lam, tangent, lu = out.x, out.lam, new_tangent, new_lu
         # step control: Newton effort (the chord converges linearly: twice the target) and tangent turning
         target = settings.target_iterations * (2 if used_chord else 1)
