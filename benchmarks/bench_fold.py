@@ -11,8 +11,15 @@ a. JIT warm-up: the first ``fold()`` in a fresh interpreter, once with the on-di
    (``NUMBA_CACHE_DIR`` pointed at a temporary directory: true compilation; the
    repository's cache is not touched);
 b. one full fold of the straight hexagon ``PolygonRing(6, 0.0)`` at default accuracy, after
-   warm-up, repeated: wall clock of the whole ``fold()`` call and ``result.wall_seconds``;
-   plus a breakdown (number of residual/Jacobian evaluations and time spent in them);
+   warm-up, repeated: wall clock of the whole ``fold()`` call and ``result.wall_seconds``,
+   with the default algorithm (chord corrector, quadratic predictor, compiled dense LU) and,
+   in the same run, the original one (``ContinuationSettings(corrector="newton",
+   predictor="tangent")``: full Newton with numpy linear algebra); plus a breakdown (calls of
+   ``evaluate`` and of ``residual`` and the time spent in them), ``fold + summarize`` (with
+   and without the passage search) and a floor estimate (path points x one ``evaluate`` and
+   one ``residual`` each);
+b2. accuracy of both algorithms: peak moment (Hermite-refined, ``summarize``) and
+   ``U_bar(pi)`` against a refined fold (``max_lam_step = 0.005``, ``tolerance = 1e-12``);
 c. the baseline (``baseline_solve_bvp.solve_baseline``: natural stepping, 64 steps,
    ``tol = 1e-6``) on the same ring, repeated;
 d. one ``QuarterRodProblem.evaluate`` (residual + analytic Jacobian, compiled) against a
@@ -60,13 +67,15 @@ import scipy  # noqa: E402
 
 import numba  # noqa: E402
 from baseline_solve_bvp import fd_jacobian, quarter_residual_numpy, solve_baseline  # noqa: E402
-from ringfold.continuation import ContinuationSettings, continue_branch, newton  # noqa: E402
+from ringfold.continuation import (ContinuationSettings, _bordered_lu, _solve_bordered,  # noqa: E402
+                                   continue_branch, newton)
 from ringfold.fold import fold  # noqa: E402
 from ringfold.geometry import PolygonRing  # noqa: E402
 from ringfold.rod.model import QuarterRodProblem  # noqa: E402
 from ringfold.section import Material, Section, Stiffness  # noqa: E402
 
-TARGET_FOLD_SECONDS = 0.050
+TARGET_FOLD_SECONDS = 0.015
+TARGET_FOLD_SUMMARY_SECONDS = 0.020
 TARGET_SPEEDUP = 20.0
 RING = "PolygonRing(6, 0.0)"
 
@@ -131,6 +140,8 @@ class _TimedProblem:
     def __init__(self, problem):
         self.problem, self.calls, self.seconds = problem, 0, 0.0
 
+        self.residual_calls, self.residual_seconds = 0, 0.0
+
     def evaluate(self, x, lam):
         t = time.perf_counter()
         ev = self.problem.evaluate(x, lam)
@@ -138,30 +149,45 @@ class _TimedProblem:
         self.calls += 1
         return ev
 
+    def residual(self, x, lam):
+        t = time.perf_counter()
+        r = self.problem.residual(x, lam)
+        self.residual_seconds += time.perf_counter() - t
+        self.residual_calls += 1
+        return r
 
-def bench_fold(ring, repeats: int) -> tuple[dict, object]:
+
+class _TimedNoResidual(_TimedProblem):
+    """The same without ``residual`` (what the original algorithm sees)."""
+
+    residual = None
+
+
+def bench_fold(ring, repeats: int, settings=None) -> tuple[dict, object]:
+    """Fold timings with ``settings`` (None: the defaults), interleaved with nothing else."""
+    kw = {} if settings is None else {"continuation": settings}
     t = time.perf_counter()
-    result = fold(ring)  # in-process warm-up (loads the compiled kernels)
+    result = fold(ring, **kw)  # in-process warm-up (loads the compiled kernels)
     first = time.perf_counter() - t
     walls, inner, cpu = [], [], []
     for _ in range(repeats):
         c = time.process_time()
         t = time.perf_counter()
-        result = fold(ring)
+        result = fold(ring, **kw)
         walls.append(time.perf_counter() - t)
         cpu.append(time.process_time() - c)
         inner.append(result.wall_seconds)
     # breakdown: the same continuation as fold(), with a counting wrapper
     st = Stiffness(Section(), Material())
     problem = QuarterRodProblem(ring, st.alpha, st.beta)
-    cont, evals, eval_s = [], [], []
+    cont, rows = [], []
+    wrapper = _TimedProblem if settings is None else _TimedNoResidual
     for _ in range(max(3, repeats // 4)):
-        timed = _TimedProblem(problem)
+        timed = wrapper(problem)
         t = time.perf_counter()
-        branch = continue_branch(timed, problem.deployed_guess(), 0.0, math.pi, ContinuationSettings())
+        branch = continue_branch(timed, problem.deployed_guess(), 0.0, math.pi, settings or ContinuationSettings())
         cont.append(time.perf_counter() - t)
-        evals.append(timed.calls)
-        eval_s.append(timed.seconds)
+        rows.append((timed.calls, timed.seconds, timed.residual_calls, timed.residual_seconds))
     i = int(np.argmin(cont))
     out = {
         "first_call_in_process_s": first,
@@ -172,11 +198,50 @@ def bench_fold(ring, repeats: int) -> tuple[dict, object]:
         "path_points": len(result.path),
         "special_points": len(result.special_points),
         "continuation_s": _stats(cont),
-        "evaluations": evals[i],
-        "evaluate_total_s": eval_s[i],
-        "newton_iterations_mean": float(np.mean(branch.iterations)),
+        "evaluations": rows[i][0],
+        "evaluate_total_s": rows[i][1],
+        "residual_evaluations": rows[i][2],
+        "residual_total_s": rows[i][3],
+        "corrector_iterations_mean": float(np.mean(branch.iterations)),
     }
     return out, result
+
+
+def bench_fold_summarize(ring, repeats: int) -> dict:
+    """``fold`` + ``summarize`` per design, as a sweep does (passages off) and as ``ringfold fold`` does."""
+    from ringfold.analysis import summarize
+
+    out = {}
+    for label, kw in (("passages_false", {"passages": False}), ("passages_true", {})):
+        summ, both = [], []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            r = fold(ring)
+            t1 = time.perf_counter()
+            summarize(r, **kw)
+            t2 = time.perf_counter()
+            summ.append(t2 - t1)
+            both.append(t2 - t)
+        out[label] = {"summarize_s": _stats(summ), "fold_plus_summarize_s": _stats(both)}
+    return out
+
+
+def accuracy(ring, fast_result, original_result) -> dict:
+    """Peak moment and U_bar(pi) of both algorithms against a refined fold."""
+    from ringfold.analysis import summarize
+
+    refined = fold(ring, continuation=ContinuationSettings(max_lam_step=0.005, initial_step=0.005, tolerance=1e-12,
+                                                           step_tolerance=1e-13))
+    sr = summarize(refined, passages=False)
+    out = {"refined": {"peak_moment_bar": sr.peak_moment, "theta_at_peak": sr.theta_at_peak,
+                       "U_pi": sr.energy_at_pi, "path_points": len(refined.path)}}
+    for label, res in (("default", fast_result), ("original", original_result)):
+        s = summarize(res, passages=False)
+        out[label] = {"peak_moment_bar": s.peak_moment, "theta_at_peak": s.theta_at_peak, "U_pi": s.energy_at_pi,
+                      "peak_rel_err": (s.peak_moment - sr.peak_moment) / sr.peak_moment,
+                      "theta_peak_err": s.theta_at_peak - sr.theta_at_peak,
+                      "U_pi_rel_err": (s.energy_at_pi - sr.energy_at_pi) / sr.energy_at_pi}
+    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -244,6 +309,12 @@ def bench_evaluate(ring, fold_result, quick: bool) -> dict:
         "size": problem.size,
         "rk4_steps": [int(n) for n in problem.nsteps],
         "evaluate_s": _per_call(lambda: problem.evaluate(X, theta), 100 if quick else 300, b),
+        "residual_s": _per_call(lambda: problem.residual(X, theta), 300 if quick else 1000, b),
+        "bordered_lu_compiled_s": _per_call(lambda: _bordered_lu(ev.jac_x, ev.jac_lam, ev.jac_x[0], 0.1),
+                                            300 if quick else 1000, b),
+        "bordered_solve_numpy_s": _per_call(lambda: _solve_bordered(ev.jac_x, ev.jac_lam, ev.jac_x[0], 0.1,
+                                                                    ev.residual, 0.0), 300 if quick else 1000, b),
+        "slogdet_numpy_s": _per_call(lambda: np.linalg.slogdet(ev.jac_x), 300 if quick else 1000, b),
         "numpy_residual_s": _per_call(lambda: quarter_residual_numpy(problem, X, theta), 3, b),
         "fd_jacobian_loop_s": _per_call(lambda: fd_jacobian(problem, X, theta), 1, b),
         "fd_jacobian_batched_s": _per_call(lambda: fd_jacobian(problem, X, theta, batched=True), 3, b),
@@ -330,8 +401,20 @@ def main(argv=None) -> int:
     }
     print("  warm-up (fresh interpreters)...", flush=True)
     warm = bench_warmup(1 if quick else 3, cold=not quick)
-    print("  ringfold fold...", flush=True)
-    fb, fold_result = bench_fold(ring, 5 if quick else 20)
+    print("  ringfold fold (default and original algorithm, interleaved)...", flush=True)
+    original = ContinuationSettings(corrector="newton", predictor="tangent")
+    reps = 5 if quick else 20
+    fb, fold_result = bench_fold(ring, reps)
+    ob, original_result = bench_fold(ring, reps, original)
+    fb2, _ = bench_fold(ring, reps)  # again, so that a load change does not favour one
+    ob2, _ = bench_fold(ring, reps, original)
+    for mine, second in ((fb, fb2), (ob, ob2)):
+        for key in ("fold_call_s", "wall_seconds", "fold_call_cpu_s", "continuation_s"):
+            mine[key] = _stats(mine[key]["all"] + second[key]["all"])
+    print("  fold + summarize...", flush=True)
+    fsum = bench_fold_summarize(ring, 5 if quick else 15)
+    print("  accuracy against a refined fold...", flush=True)
+    acc = accuracy(ring, fold_result, original_result)
     print("  baseline solve_bvp...", flush=True)
     bb, base = bench_baseline(ring, 1 if quick else 3, fd_too=not quick)
     print("  evaluate vs FD Jacobian...", flush=True)
@@ -339,9 +422,12 @@ def main(argv=None) -> int:
     ag = agreement(ring, fold_result, base)
     meta["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
 
-    f, bl = fb["fold_call_s"], bb["call_s"]
+    f, bl, o = fb["fold_call_s"], bb["call_s"], ob["fold_call_s"]
     ratio = {"median": bl["median"] / f["median"], "min": bl["min"] / f["min"]}
+    ratio_orig = {"median": o["median"] / f["median"], "min": o["min"] / f["min"]}
     ratio_cpu = {k: bb["call_cpu_s"][k] / fb["fold_call_cpu_s"][k] for k in ("min", "median")}
+    floor = fb["path_points"] * (ev["evaluate_s"]["min"] + ev["residual_s"]["min"])
+    floor_lu = floor + fb["path_points"] * ev["bordered_lu_compiled_s"]["min"]
 
     print()
     print(f"{'quantity':58s} {'min ms':>9s} {'med ms':>9s}")
@@ -355,11 +441,18 @@ def main(argv=None) -> int:
     if "cold" in warm:
         c = warm["cold"]
         print(f"{'    empty numba cache: first fold() (compiles; 1 run)':58s} {1e3 * c['first_fold_s']:9.0f}")
-    print(f"{'(b) ringfold fold(), whole call (' + str(f['n']) + ' runs)':58s} {_ms(f)}")
-    print(f"{'    result.wall_seconds':58s} {_ms(fb['wall_seconds'])}")
-    print(f"{'    CPU time of the call (process_time)':58s} {_ms(fb['fold_call_cpu_s'])}")
-    print(f"{'    continuation alone (' + str(fb['evaluations']) + ' evaluate calls)':58s} {_ms(fb['continuation_s'])}")
-    print(f"{'    of which in evaluate (fastest run)':58s} {1e3 * fb['evaluate_total_s']:9.2f}")
+    for tag, b_ in (("default (chord)", fb), ("original (Newton)", ob)):
+        print(f"{'(b) fold(), ' + tag + ', whole call (' + str(b_['fold_call_s']['n']) + ' runs)':58s} "
+              f"{_ms(b_['fold_call_s'])}")
+        print(f"{'    result.wall_seconds':58s} {_ms(b_['wall_seconds'])}")
+        print(f"{'    CPU time of the call (process_time)':58s} {_ms(b_['fold_call_cpu_s'])}")
+        print(f"{'    continuation alone (' + str(b_['evaluations']) + ' evaluate + ' + str(b_['residual_evaluations']) + ' residual calls)':58s} "
+              f"{_ms(b_['continuation_s'])}")
+        print(f"{'    of which in evaluate / residual (fastest run)':58s} {1e3 * b_['evaluate_total_s']:9.2f} "
+              f"{1e3 * b_['residual_total_s']:9.2f}")
+    for label, key in (("summarize(passages=False)", "passages_false"), ("summarize() (passages searched)", "passages_true")):
+        print(f"{'(b) ' + label:58s} {_ms(fsum[key]['summarize_s'])}")
+        print(f"{'    fold() + ' + label:58s} {_ms(fsum[key]['fold_plus_summarize_s'])}")
     print(f"{'(c) baseline solve_bvp, analytic fun_jac (' + str(bl['n']) + ' runs)':58s} {_ms(bl)}")
     print(f"{'    CPU time of the call (process_time)':58s} {_ms(bb['call_cpu_s'])}")
     if "fd_jacobian" in bb:
@@ -367,6 +460,11 @@ def main(argv=None) -> int:
               f"{1e3 * bb['fd_jacobian']['call_s']:9.0f}")
     print(f"{'(d) QuarterRodProblem.evaluate (residual + Jacobian)':58s} "
           f"{1e3 * ev['evaluate_s']['min']:9.4f} {1e3 * ev['evaluate_s']['median']:9.4f}")
+    for label, key in (("    QuarterRodProblem.residual alone", "residual_s"),
+                       ("    compiled LU of the 53x53 bordered matrix", "bordered_lu_compiled_s"),
+                       ("    numpy solve of the bordered matrix (original)", "bordered_solve_numpy_s"),
+                       ("    numpy slogdet of dR/dX (original)", "slogdet_numpy_s")):
+        print(f"{label:58s} {1e3 * ev[key]['min']:9.4f} {1e3 * ev[key]['median']:9.4f}")
     print(f"{'    numpy residual alone':58s} {_ms(ev['numpy_residual_s'])}")
     print(f"{'    numpy FD Jacobian, ' + str(ev['size'] + 1) + ' residual calls':58s} {_ms(ev['fd_jacobian_loop_s'])}")
     print(f"{'    numpy FD Jacobian, columns in one vectorized call':58s} {_ms(ev['fd_jacobian_batched_s'])}")
@@ -374,6 +472,14 @@ def main(argv=None) -> int:
     print(f"speed-up baseline / ringfold fold: {ratio['median']:.0f}x (medians), {ratio['min']:.0f}x (minima); "
           f"target >= {TARGET_SPEEDUP:.0f}x: {'met' if ratio['median'] >= TARGET_SPEEDUP else 'NOT met'}; "
           f"CPU-time ratio {ratio_cpu['median']:.0f}x")
+    print(f"default / original algorithm: {ratio_orig['median']:.2f}x faster (medians), {ratio_orig['min']:.2f}x (minima); "
+          f"evaluate calls {fb['evaluations']} vs {ob['evaluations']} (+ {fb['residual_evaluations']} residual calls)")
+    print(f"floor: {fb['path_points']} path points x (evaluate + residual) = {1e3 * floor:.2f} ms, with one LU each "
+          f"{1e3 * floor_lu:.2f} ms; the fold's minimum is {f['min'] / floor_lu:.1f}x that")
+    fs = fsum["passages_false"]["fold_plus_summarize_s"]
+    print(f"fold + summarize(passages=False) median {1e3 * fs['median']:.1f} ms (min {1e3 * fs['min']:.1f}); "
+          f"target <= {1e3 * TARGET_FOLD_SUMMARY_SECONDS:.0f} ms: "
+          f"{'met' if fs['median'] <= TARGET_FOLD_SUMMARY_SECONDS else ('met by the minimum only' if fs['min'] <= TARGET_FOLD_SUMMARY_SECONDS else 'NOT met')}")
     print(f"ringfold fold median {1e3 * f['median']:.1f} ms (min {1e3 * f['min']:.1f}); "
           f"target <= {1e3 * TARGET_FOLD_SECONDS:.0f} ms: "
           f"{'met' if f['median'] <= TARGET_FOLD_SECONDS else ('met by the minimum only' if f['min'] <= TARGET_FOLD_SECONDS else 'NOT met')}")
@@ -382,6 +488,14 @@ def main(argv=None) -> int:
     print(f"FD Jacobian / evaluate: {e_ratio['median']:.0f}x (loop), {e_ratio_b['median']:.0f}x (vectorized), medians")
     print(f"warm-up: first fold in a fresh process {1e3 * wc['first_fold_s']['median']:.0f} ms with the cache"
           + (f", {warm['cold']['first_fold_s']:.1f} s with an empty cache" if "cold" in warm else ""))
+    print()
+    rf = acc["refined"]
+    print(f"accuracy against a refined fold (max_lam_step 0.005, tolerance 1e-12, {rf['path_points']} points): "
+          f"peak M_bar {rf['peak_moment_bar']:.9f} at theta {rf['theta_at_peak']:.6f}, U_bar(pi) {rf['U_pi']:.10f}")
+    for label in ("default", "original"):
+        a_ = acc[label]
+        print(f"  {label:9s} peak M_bar {a_['peak_moment_bar']:.9f} (rel. err {a_['peak_rel_err']:+.1e}), theta at peak "
+              f"err {a_['theta_peak_err']:+.1e}, U_bar(pi) rel. err {a_['U_pi_rel_err']:+.1e}")
     print()
     print("agreement (same equations):")
     print(f"  ringfold peak M_bar {ag['peak_moment_bar']:.6f} at theta {ag['peak_theta']:.4f}; "
@@ -401,10 +515,13 @@ def main(argv=None) -> int:
     print(f"load average: start {meta['loadavg_start']}, end {meta['loadavg_end']}")
 
     if args.json:
-        data = {"meta": meta, "warmup": warm, "fold": fb, "baseline": bb, "evaluate": ev, "agreement": ag,
+        data = {"meta": meta, "warmup": warm, "fold": fb, "fold_original": ob, "fold_summarize": fsum,
+                "accuracy": acc, "floor_s": {"evaluations": floor, "with_lu": floor_lu},
+                "ratio_original_over_default": ratio_orig, "baseline": bb, "evaluate": ev, "agreement": ag,
                 "ratio_baseline_over_fold": ratio, "ratio_baseline_over_fold_cpu": ratio_cpu,"ratio_fd_over_evaluate": e_ratio,
                 "ratio_fd_batched_over_evaluate": e_ratio_b,
-                "targets": {"fold_seconds": TARGET_FOLD_SECONDS, "speedup": TARGET_SPEEDUP}}
+                "targets": {"fold_seconds": TARGET_FOLD_SECONDS, "fold_summarize_seconds": TARGET_FOLD_SUMMARY_SECONDS,
+                            "speedup": TARGET_SPEEDUP}}
         Path(args.json).write_text(json.dumps(data, indent=2))
         print(f"wrote {args.json}")
     return 0
