@@ -11,6 +11,7 @@ converts from millimetres and gigapascals. This module knows nothing about rings
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -22,6 +23,7 @@ __all__ = ["Material", "Section", "Stiffness", "torsion_factor"]
 
 
 
+@functools.lru_cache(maxsize=1024)
 def torsion_factor(aspect: float, rtol: float = 1e-15) -> float:
     """Saint-Venant torsion factor ``lambda`` of a rectangle (SPEC section 3).
 
@@ -29,7 +31,8 @@ def torsion_factor(aspect: float, rtol: float = 1e-15) -> float:
 
         lambda = 1 - (192 / pi^5) (d / w) sum_{k>=1} tanh((2k-1) pi w / (2 d)) / (2k-1)^5
 
-    The series is summed until the next term is below ``rtol`` times the partial sum.
+    The series is summed until the next term is below ``rtol`` times the partial sum
+    (some hundred terms; the values are cached, every fold of a section asks again).
 
     Parameters
     ----------
