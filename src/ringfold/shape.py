@@ -735,6 +735,51 @@ def _merge_hits(
     return best[np.lexsort((hj[best], hi[best]))]
 
 
+def _pair_tests(ii, jj, mid, unit, length, valid, arc, total, sec, min_arc, cos_max):
+    """The cheap tests of :func:`find_self_contacts` on pairs ``(ii, jj)``: which may touch."""
+    keep = valid[ii] & valid[jj]
+    sep = np.abs(arc[jj] - arc[ii])
+    sep = np.minimum(sep, total - sep)
+    keep &= sep > min_arc
+    reach = sec + 0.5 * (length[ii] + length[jj])
+    dist2 = np.zeros(len(ii))
+    for ax in range(3):
+        dist2 += (mid[ii, ax] - mid[jj, ax]) ** 2
+    keep &= dist2 < reach**2
+    if cos_max is not None:
+        keep &= np.abs(np.einsum("ij,ij->i", unit[ii], unit[jj])) < cos_max
+    return ii[keep], jj[keep]
+
+
+def _contact_candidates(mid, unit, length, valid, arc, total, sec, min_arc, cos_max):
+    """Segment pairs ``i < j`` (in ``(i, j)`` order) that pass the cheap tests: the midpoints
+    within the largest reach come from a KD-tree, so the cost is near-linear in ``n``."""
+    from scipy.spatial import cKDTree
+
+    bound = (sec + float(length.max())) * (1.0 + 1e-9)
+    pairs = cKDTree(mid).query_pairs(bound, output_type="ndarray")
+    if not len(pairs):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    pairs = np.sort(pairs, axis=1).astype(np.int64)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    return _pair_tests(pairs[:, 0], pairs[:, 1], mid, unit, length, valid, arc, total, sec, min_arc, cos_max)
+
+
+def _contact_candidates_dense(mid, unit, length, valid, arc, total, sec, min_arc, cos_max):
+    """The all-pairs version of :func:`_contact_candidates` (the reference it is tested against),
+    in blocks of about ``_PAIR_BLOCK`` pairs."""
+    n = len(mid)
+    out_i, out_j = [], []
+    rows = max(1, _PAIR_BLOCK // n)
+    for start in range(0, n, rows):
+        bi = np.arange(start, min(n, start + rows))
+        ii, jj = np.nonzero(np.arange(n)[None, :] > bi[:, None])
+        ii, jj = _pair_tests(bi[ii], jj, mid, unit, length, valid, arc, total, sec, min_arc, cos_max)
+        out_i.append(ii)
+        out_j.append(jj)
+    return np.concatenate(out_i).astype(np.int64), np.concatenate(out_j).astype(np.int64)
+
+
 def find_self_contacts(
     points: np.ndarray,
     section_size: float,
@@ -778,10 +823,11 @@ def find_self_contacts(
 
     Notes
     -----
-    All candidate pairs are examined with vectorised numpy in blocks of about
-    ``10**6`` pairs (memory use is bounded independently of ``n``); a cheap
-    midpoint bound, the arc-separation and angle tests prune pairs before the
-    exact segment--segment distance is computed.  Cost is ``O(n**2)``.
+    Candidate pairs are the segments whose midpoints lie within the largest
+    reach (``section_size`` plus the longest segment), from a KD-tree; the
+    arc-separation, midpoint-distance and angle tests prune them before the
+    exact segment--segment distance is computed.  Cost is near-linear in ``n``
+    for curves whose strands are not all bunched together.
     """
     pts = _as_points(points, 3)
     sec = float(section_size)
@@ -807,53 +853,17 @@ def find_self_contacts(
     arc = np.cumsum(length) - 0.5 * length  # arc length at segment midpoints
     cos_max = float(np.cos(np.clip(mpa, 0.0, np.pi / 2)))
     strict_angle = mpa >= 0.0  # a negative threshold accepts every angle
-    idx = np.arange(n)
-
-    hit_i: list[np.ndarray] = []
-    hit_j: list[np.ndarray] = []
-    hit_d: list[np.ndarray] = []
-    hit_p: list[np.ndarray] = []
-    hit_a: list[np.ndarray] = []
-    rows = max(1, _PAIR_BLOCK // n)
-    for start in range(0, n, rows):
-        bi = idx[start : start + rows]
-        if not np.any(valid[bi]):
-            continue
-        # candidate mask of shape (len(bi), n)
-        mask = (idx[None, :] > bi[:, None]) & valid[bi][:, None] & valid[None, :]
-        sep = np.abs(arc[None, :] - arc[bi][:, None])
-        sep = np.minimum(sep, total - sep)
-        mask &= sep > min_arc
-        reach = sec + 0.5 * (length[bi][:, None] + length[None, :])
-        dist2 = np.zeros(mask.shape)
-        for ax in range(3):
-            dist2 += (mid[bi, ax][:, None] - mid[None, :, ax]) ** 2
-        mask &= dist2 < reach**2
-        absdot = np.abs(unit[bi] @ unit.T)
-        if strict_angle:
-            mask &= absdot < cos_max
-        ii, jj = np.nonzero(mask)
-        if len(ii) == 0:
-            continue
-        ii = bi[ii]
-        dist, c1, c2 = _segment_distances(pts[ii], d[ii], pts[jj], d[jj])
-        close = dist < sec
-        if not np.any(close):
-            continue
-        ii, jj = ii[close], jj[close]
-        cosang = np.clip(np.abs(np.einsum("ij,ij->i", unit[ii], unit[jj])), 0.0, 1.0)
-        hit_i.append(ii)
-        hit_j.append(jj)
-        hit_d.append(dist[close])
-        hit_p.append(0.5 * (c1[close] + c2[close]))
-        hit_a.append(np.arccos(cosang))
-    if not hit_i:
+    ii, jj = _contact_candidates(mid, unit, length, valid, arc, total, sec, min_arc,
+                                 cos_max if strict_angle else None)
+    if not len(ii):
         return []
-    hi = np.concatenate(hit_i)
-    hj = np.concatenate(hit_j)
-    hd = np.concatenate(hit_d)
-    hp = np.concatenate(hit_p)
-    ha = np.concatenate(hit_a)
+    dist, c1, c2 = _segment_distances(pts[ii], d[ii], pts[jj], d[jj])
+    close = dist < sec
+    if not np.any(close):
+        return []
+    hi, hj, hd = ii[close], jj[close], dist[close]
+    hp = 0.5 * (c1[close] + c2[close])
+    ha = np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", unit[hi], unit[hj])), 0.0, 1.0))
     return [
         Contact(i=int(hi[k]), j=int(hj[k]), distance=float(hd[k]),
                 angle=float(ha[k]), point=hp[k])

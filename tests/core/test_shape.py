@@ -561,3 +561,29 @@ def test_importing_shape_does_not_import_shapely_or_the_kd_tree():
     code = "import sys, ringfold.shape; print('shapely' in sys.modules, 'scipy.spatial' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_self_contact_candidates_from_the_kd_tree_equal_the_all_pairs_scan():
+    """The KD-tree candidates of find_self_contacts are exactly the all-pairs scan's, in order,
+    on random closed curves and on folded rings (three loops stacked)."""
+    from ringfold.shape import _contact_candidates, _contact_candidates_dense
+
+    rng = np.random.default_rng(7)
+    curves = []
+    for trial in range(20):
+        n = int(rng.integers(8, 300))
+        t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        turns = int(rng.integers(1, 4))
+        r = 1 + 0.3 * rng.standard_normal(n).cumsum() / np.sqrt(n)
+        curves.append(np.stack([r * np.cos(turns * t), r * np.sin(turns * t), 0.05 * rng.standard_normal(n)], axis=1))
+    for pts in curves:
+        d = np.roll(pts, -1, axis=0) - pts
+        length = np.linalg.norm(d, axis=1)
+        unit = d / length[:, None]
+        mid = pts + 0.5 * d
+        arc = np.cumsum(length) - 0.5 * length
+        valid = length > 0
+        for sec, cos_max in ((0.05, np.cos(np.pi / 6)), (0.2, None)):
+            args = (mid, unit, length, valid, arc, float(length.sum()), sec, 3 * sec + 2 * length.max(), cos_max)
+            fast, dense = _contact_candidates(*args), _contact_candidates_dense(*args)
+            assert np.array_equal(fast[0], dense[0]) and np.array_equal(fast[1], dense[1])
