@@ -33,10 +33,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
+import sys
+
 import numba
 import numpy as np
-import scipy.sparse
-import scipy.sparse.linalg
 
 from .interpolation import hermite, hermite_stationary_points
 
@@ -218,25 +218,42 @@ class _NewtonOutcome(NamedTuple):
 
 
 def _is_sparse(J) -> bool:
-    return scipy.sparse.issparse(J)
+    # scipy.sparse is imported lazily: without it no matrix can be sparse
+    sparse = sys.modules.get("scipy.sparse")
+    return sparse is not None and sparse.issparse(J)
 
 
 class _SparseLU:
     """LU of a sparse matrix with its determinant sign.
 
-    The natural column order is kept (the problems here order unknowns along the ring,
-    which makes their Jacobians banded) and partial pivoting uses a relaxed threshold
-    that prefers the diagonal, as suits the nearly symmetric Jacobians of energies.
+    A matrix that is banded, as numbered or in the renumbering its ``band_order``
+    attribute gives (position -> unknown; a problem whose unknowns go round a ring sets
+    it to :func:`ringfold.banded.folded_order`), is factored by LAPACK's banded LU with
+    partial pivoting (:class:`ringfold.banded.BandedLU`); a ``band_width`` attribute
+    ``(kl, ku)`` saves measuring the band (it must be that of the renumbered pattern). Otherwise SuperLU with the
+    natural column order (the problems here order unknowns along the ring, which makes
+    their Jacobians banded) and a relaxed pivoting threshold that prefers the diagonal, as
+    suits the nearly symmetric Jacobians of energies.
     """
 
     def __init__(self, J):
-        self.lu = scipy.sparse.linalg.splu(J.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.1)
+        from .banded import BandedLU
+
+        order, width = getattr(J, "band_order", None), getattr(J, "band_width", None)
+        J = J.tocsc()
+        self.banded = BandedLU.factor(J, order, width=width)
+        if self.banded is None:
+            import scipy.sparse.linalg
+
+            self.lu = scipy.sparse.linalg.splu(J, permc_spec="NATURAL", diag_pivot_thresh=0.1)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        return self.lu.solve(b)
+        return self.banded.solve(b) if self.banded is not None else self.lu.solve(b)
 
     @property
     def det_sign(self) -> int:
+        if self.banded is not None:
+            return self.banded.det_sign
         d = self.lu.U.diagonal()
         return int(np.prod(np.sign(d))) * _permutation_parity(self.lu.perm_r) * _permutation_parity(self.lu.perm_c)
 
@@ -286,13 +303,16 @@ def _solve_bordered(J, jl, bx, bl, f, g, lu=None):
         d = np.linalg.solve(_bordered(J, jl, bx, bl), rhs)
         return d[:n], float(d[n])
     lu = lu or _SparseLU(J)
-    z1 = lu.solve(f)
-    z2 = lu.solve(jl)
+    z = lu.solve(np.column_stack([f, jl]))  # both right-hand sides in one sweep
+    z1, z2 = z[:, 0], z[:, 1]
     schur = bl - float(bx @ z2)
     scale = abs(bl) + float(np.linalg.norm(bx) * np.linalg.norm(z2))
     if np.all(np.isfinite(z2)) and abs(schur) > 1e-10 * scale:
         mu = (g - float(bx @ z1)) / schur
         return z1 - mu * z2, mu
+    import scipy.sparse
+    import scipy.sparse.linalg
+
     B = scipy.sparse.bmat([[J, scipy.sparse.csc_matrix(jl[:, None])],
                            [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
     rhs = np.append(f, g)
@@ -432,6 +452,9 @@ def _tangent_and_det_sign(ev: Evaluation, previous: tuple[np.ndarray, float] | N
     else:
         sign = det_sign(ev.jac_x)
     if lu is None and _is_sparse(ev.jac_x):
+        import scipy.sparse
+        import scipy.sparse.linalg
+
         B = scipy.sparse.bmat([[ev.jac_x, scipy.sparse.csc_matrix(ev.jac_lam[:, None])],
                                [scipy.sparse.csc_matrix(bx[None, :]), np.array([[bl]])]], format="csc")
         t = scipy.sparse.linalg.splu(B).solve(np.append(np.zeros(n), 1.0))

@@ -1,0 +1,166 @@
+"""LU of a sparse matrix whose rows and columns, renumbered, form a narrow band (physics-free).
+
+Contract: :meth:`BandedLU.factor` takes a scipy CSC matrix ``J`` (``n x n``), optionally
+a symmetric renumbering ``order`` (position ``i`` of the band holds unknown
+``order[i]``) and a diagonal shift, and returns the banded LU with partial pivoting of
+``P (J - shift I) P^T`` (LAPACK's ``dgbtrf``), or ``None`` when the renumbered matrix is wider than :data:`BAND_LIMIT` on
+either side of the diagonal (the caller then uses a general sparse LU).
+:meth:`BandedLU.solve` solves with ``J - shift I`` in the original numbering;
+:attr:`BandedLU.det_sign` is the sign of its determinant (a symmetric renumbering does
+not change it).
+
+Why: the unknowns of a closed ring numbered along the ring give a banded Jacobian except
+for the wrap-around that closes it; numbered ``0, N-1, 1, N-2, ...`` (:func:`folded_order`)
+the same matrix is banded without exception, at about twice the bandwidth. A banded LU
+of that matrix does the arithmetic a sparse LU would, without its bookkeeping, at a cost
+linear in ``n``. (A numba transcription of ``dgbtf2``/``dgbtrs`` measured the same speed
+at bandwidths of ten to twenty, so LAPACK's own routines are used.)
+
+The module imports no ``scipy.sparse``; it reads the CSC arrays directly.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["BAND_LIMIT", "BandedLU", "bandwidth", "folded_order"]
+
+#: Widest band (sub- or super-diagonals) factored here; a banded LU costs
+#: ``~2 n kl (kl + ku)`` flops, which beyond this loses to a sparse LU that skips the
+#: zeros inside the band.
+BAND_LIMIT = 48
+
+
+def folded_order(blocks: int, block: int = 1) -> np.ndarray:
+    """The numbering ``0, N-1, 1, N-2, ...`` of ``N = blocks`` ring blocks of ``block``
+    unknowns each, as a permutation of ``blocks * block`` unknowns (position -> unknown).
+
+    Neighbours along the ring (including ``N-1`` and ``0``) end up at most two blocks
+    apart, so a matrix coupling only neighbouring blocks becomes banded.
+    """
+    k = np.arange(blocks)
+    order = np.empty(blocks, dtype=np.int64)
+    order[0::2] = k[: (blocks + 1) // 2]
+    order[1::2] = blocks - 1 - k[: blocks // 2]
+    return (block * order[:, None] + np.arange(block)).ravel()
+
+
+def bandwidth(indptr: np.ndarray, indices: np.ndarray, position: np.ndarray) -> tuple[int, int]:
+    """``(kl, ku)``, sub- and super-diagonals, of the CSC pattern ``(indptr, indices)``
+    with row and column ``i`` moved to ``position[i]``."""
+    kl, ku = _bandwidth(np.asarray(indptr), np.asarray(indices), np.asarray(position, dtype=np.int64))
+    return int(kl), int(ku)
+
+
+@numba.njit(cache=True)
+def _bandwidth(indptr, indices, position):
+    """``(kl, ku)`` of the matrix with row/column ``i`` moved to ``position[i]``."""
+    n = indptr.shape[0] - 1
+    kl = 0
+    ku = 0
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            d = position[indices[k]] - pj
+            if d > kl:
+                kl = d
+            elif -d > ku:
+                ku = -d
+    return kl, ku
+
+
+@numba.njit(cache=True)
+def _fill_band(indptr, indices, data, position, kl, ku, shift, ab):
+    """LAPACK band storage (``ab[kl + ku + i - j, j] = A[i, j]``) of the renumbered
+    ``A - shift I``; duplicates are summed. Rows ``kl`` on are zeroed first (``dgbtrf``
+    needs none of the first ``kl`` rows, its room for the fill of row interchanges)."""
+    n = indptr.shape[0] - 1
+    ab[kl:, :] = 0.0
+    diag = kl + ku
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            ab[diag + position[indices[k]] - pj, pj] += data[k]
+        ab[diag, pj] -= shift
+
+
+@numba.njit(cache=True)
+def _det_sign(lu, kl, ku, piv):
+    n = lu.shape[1]
+    sign = 1
+    for i in range(n):
+        u = lu[kl + ku, i]
+        if u < 0.0:
+            sign = -sign
+        elif u == 0.0:
+            return 0
+        if piv[i] != i:
+            sign = -sign
+    return sign
+
+
+class BandedLU:
+    """Banded LU of a renumbered sparse matrix (see the module docstring)."""
+
+    __slots__ = ("lu", "piv", "kl", "ku", "order", "n")
+
+    def __init__(self, lu, piv, kl, ku, order):
+        self.lu, self.piv, self.kl, self.ku, self.order = lu, piv, kl, ku, order
+        self.n = lu.shape[1]
+
+    @classmethod
+    def factor(cls, J, order: np.ndarray | None = None, shift: float = 0.0,
+               limit: int | None = None, width: tuple[int, int] | None = None) -> "BandedLU | None":
+        """Factor ``J - shift I`` (``J`` CSC, square); ``None`` if wider than ``limit``
+        (default :data:`BAND_LIMIT`, read at the call: a negative value turns the banded
+        path off, which the benchmarks use for the sparse-LU baseline). ``width``: the
+        ``(kl, ku)`` of the renumbered pattern when the caller knows it (a problem whose
+        pattern is fixed); otherwise it is measured.
+
+        Raises ``RuntimeError`` if the matrix is exactly singular (a zero pivot), like
+        scipy's sparse LU.
+        """
+        from scipy.linalg import lapack
+
+        n = J.shape[0]
+        if order is None:
+            position = np.arange(n, dtype=np.int64)
+        else:
+            order = np.asarray(order, dtype=np.int64)
+            position = np.empty(n, dtype=np.int64)
+            position[order] = np.arange(n, dtype=np.int64)
+        indptr = np.asarray(J.indptr)
+        indices = np.asarray(J.indices)
+        limit = BAND_LIMIT if limit is None else limit
+        kl, ku = _bandwidth(indptr, indices, position) if width is None else width
+        if kl > limit or ku > limit:
+            return None
+        ab = np.empty((2 * kl + ku + 1, n), order="F")
+        _fill_band(indptr, indices, np.asarray(J.data, dtype=float), position, kl, ku, float(shift), ab)
+        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
+        if info < 0:  # pragma: no cover - a wrong argument, not a property of the matrix
+            raise ValueError(f"dgbtrf: illegal argument {-info}")
+        if info > 0:
+            raise RuntimeError("Factor is exactly singular")
+        return cls(lu, piv, kl, ku, order)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``(J - shift I)^{-1} b`` for ``b`` of shape ``(n,)`` or ``(n, k)``."""
+        from scipy.linalg import lapack
+
+        b = np.asarray(b, dtype=float)
+        rhs = b if self.order is None else b[self.order]
+        x, info = lapack.dgbtrs(self.lu, self.kl, self.ku, rhs, self.piv)
+        if info != 0:  # pragma: no cover
+            raise ValueError(f"dgbtrs: illegal argument {-info}")
+        if self.order is None:
+            return x
+        out = np.empty_like(x)
+        out[self.order] = x
+        return out
+
+    @property
+    def det_sign(self) -> int:
+        """Sign of ``det(J - shift I)`` (0 never occurs: a zero pivot raises in :meth:`factor`)."""
+        return int(_det_sign(self.lu, self.kl, self.ku, self.piv))

@@ -1,0 +1,107 @@
+"""The banded LU of renumbered sparse matrices (ringfold.banded) against dense linear algebra."""
+
+import numpy as np
+import pytest
+import scipy.sparse
+
+import ringfold.banded as banded
+from ringfold.banded import BandedLU, bandwidth, folded_order
+from ringfold.continuation import _SparseLU, det_sign
+
+
+def _ring_matrix(blocks, block, rng, symmetric=True, wrap=True, shift=0.0):
+    """A random block-tridiagonal matrix with (optionally) the closing wrap-around blocks,
+    indefinite, of ``blocks`` blocks of ``block`` unknowns."""
+    n = blocks * block
+    A = np.zeros((n, n))
+    for j in range(blocks):
+        k = (j + 1) % blocks
+        if k == 0 and not wrap:
+            continue
+        for a, b in ((j, j), (j, k), (k, k)):
+            A[a * block:(a + 1) * block, b * block:(b + 1) * block] += rng.standard_normal((block, block))
+    if symmetric:
+        A = A + A.T
+    A += shift * np.eye(n)
+    return A
+
+
+@pytest.mark.parametrize("blocks, block", [(5, 1), (12, 3), (40, 7), (41, 7)])
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_folded_banded_solve_matches_dense(blocks, block, symmetric):
+    rng = np.random.default_rng(blocks * block + symmetric)
+    A = _ring_matrix(blocks, block, rng, symmetric)
+    J = scipy.sparse.csc_matrix(A)
+    order = folded_order(blocks, block)
+    assert sorted(order) == list(range(blocks * block))
+    position = np.empty_like(order)
+    position[order] = np.arange(len(order))
+    kl, ku = bandwidth(J.indptr, J.indices, position)
+    assert max(kl, ku) <= 3 * block - 1  # neighbours at most two blocks apart
+    lu = BandedLU.factor(J, order)
+    b = rng.standard_normal((blocks * block, 2))
+    x = lu.solve(b)
+    # backward error at round-off (the random matrices are indefinite, of any condition)
+    assert np.linalg.norm(A @ x - b) <= 1e-13 * np.linalg.norm(A, 2) * np.linalg.norm(x)
+    x_dense = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_dense) <= 1e-13 * np.linalg.cond(A) * np.linalg.norm(x_dense)
+    np.testing.assert_allclose(lu.solve(b[:, 0]), x[:, 0], rtol=1e-14, atol=0)
+    assert lu.det_sign == int(np.sign(np.linalg.slogdet(A)[0]))
+
+
+def test_solve_is_accurate_to_1e_12_relative():
+    """A well-conditioned ring matrix (diagonally dominant): the banded solution agrees
+    with the dense one to 1e-12 relative, in the natural and the folded numbering."""
+    rng = np.random.default_rng(3)
+    A = _ring_matrix(60, 7, rng, shift=80.0)
+    J = scipy.sparse.csc_matrix(A)
+    b = rng.standard_normal(A.shape[0])
+    x_dense = np.linalg.solve(A, b)
+    lu = BandedLU.factor(J, folded_order(60, 7))
+    assert np.linalg.norm(lu.solve(b) - x_dense) <= 1e-12 * np.linalg.norm(x_dense)
+    # natural numbering: the wrap-around makes the band as wide as the matrix
+    assert BandedLU.factor(J) is None
+    A_open = _ring_matrix(60, 7, rng, wrap=False, shift=80.0)
+    lu = BandedLU.factor(scipy.sparse.csc_matrix(A_open))
+    assert (lu.kl, lu.ku) == (13, 13)
+    x_open = np.linalg.solve(A_open, b)
+    assert np.linalg.norm(lu.solve(b) - x_open) <= 1e-12 * np.linalg.norm(x_open)
+
+
+def test_shift_and_determinant_sign_of_an_indefinite_matrix():
+    rng = np.random.default_rng(5)
+    A = _ring_matrix(30, 4, rng)
+    J = scipy.sparse.csc_matrix(A)
+    eig = np.linalg.eigvalsh(A)
+    for shift in (eig[3] - 1e-3, eig[3] + 1e-3, 0.0, -50.0):
+        lu = BandedLU.factor(J, folded_order(30, 4), shift)
+        B = A - shift * np.eye(len(A))
+        assert lu.det_sign == int(np.sign(np.linalg.slogdet(B)[0]))
+        b = rng.standard_normal(len(A))
+        np.testing.assert_allclose(B @ lu.solve(b), b, rtol=0, atol=1e-9 * np.abs(b).max() * np.linalg.cond(B))
+
+
+def test_exactly_singular_raises_like_superlu():
+    A = np.diag([1.0, 2.0, 0.0, 3.0])
+    with pytest.raises(RuntimeError):
+        BandedLU.factor(scipy.sparse.csc_matrix(A))
+    assert det_sign(scipy.sparse.csc_matrix(A)) == 0
+
+
+def test_engine_lu_uses_the_band_order_and_falls_back_when_wide(monkeypatch):
+    rng = np.random.default_rng(11)
+    A = _ring_matrix(50, 7, rng)
+    J = scipy.sparse.csc_matrix(A)
+    b = rng.standard_normal(len(A))
+    plain = _SparseLU(J)  # natural numbering with the wrap-around: too wide, SuperLU
+    assert plain.banded is None
+    J.band_order = folded_order(50, 7)
+    fast = _SparseLU(J)
+    assert fast.banded is not None
+    assert fast.det_sign == plain.det_sign == int(np.sign(np.linalg.slogdet(A)[0]))
+    x = np.linalg.solve(A, b)
+    scale = np.linalg.cond(A) * np.abs(x).max()
+    assert np.max(np.abs(fast.solve(b) - x)) <= 1e-13 * scale
+    assert np.max(np.abs(plain.solve(b) - x)) <= 1e-13 * scale
+    monkeypatch.setattr(banded, "BAND_LIMIT", -1)  # the switch the benchmark's baseline uses
+    assert _SparseLU(J).banded is None
