@@ -220,3 +220,31 @@ def test_identical_full_ring_folds_are_bitwise_identical():
         a, b = getattr(runs[0].path, name), getattr(runs[1].path, name)
         assert np.array_equal(a, b, equal_nan=True), name
     assert np.all(np.isfinite(runs[0].path.lowest_eigenvalue))
+
+
+def test_banded_linear_algebra_decides_stability_like_the_sparse_lu(monkeypatch):
+    """The straight hexagon's fold (0 to pi) with the banded LU and 12 Lanczos vectors
+    (the default) against SuperLU and ARPACK's default basis (the algorithm before the
+    banded solver): the same path points, the same determinant signs, stability parities
+    and eigenvalue signs at every point, the eigenvalues and path to round-off."""
+    import ringfold.banded
+    import ringfold.der.solve
+
+    options = DEROptions(nodes=120)
+    fast = fold(PolygonRing(6, 0.0), model=Model.DER, options=options)
+    monkeypatch.setattr(ringfold.banded, "BAND_LIMIT", -1)
+    monkeypatch.setattr(ringfold.der.solve, "LANCZOS_VECTORS", None)
+    plain = fold(PolygonRing(6, 0.0), model=Model.DER, options=options)
+    assert fast.status.ok and plain.status.ok
+    assert len(fast.path) == len(plain.path)
+    np.testing.assert_array_equal(fast.path.stability_parity, plain.path.stability_parity)
+    np.testing.assert_array_equal(fast.path.iterations, plain.path.iterations)
+    assert [(p.kind, p.index) for p in fast.special_points] == [(p.kind, p.index) for p in plain.special_points]
+    eig_fast, eig_plain = fast.model_data["lowest_eigenvalues"], plain.model_data["lowest_eigenvalues"]
+    np.testing.assert_array_equal(np.sign(eig_fast), np.sign(eig_plain))
+    np.testing.assert_allclose(eig_fast, eig_plain, rtol=1e-9)
+    np.testing.assert_allclose(fast.path.theta, plain.path.theta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.path.moment_bar, plain.path.moment_bar, rtol=1e-8)
+    s_fast, s_plain = summarize(fast), summarize(plain)
+    assert s_fast.stable_states == pytest.approx(s_plain.stable_states, abs=1e-8)
+    assert s_fast.peak_moment == pytest.approx(s_plain.peak_moment, rel=1e-9)

@@ -207,3 +207,13 @@ def vertex_curvatures(Q, wrap):
         out[i, 1] = s2 * (a0 * b2 - a2 * b0 - a3 * b1 + a1 * b3)
         out[i, 2] = s2 * (a0 * b3 - a3 * b0 - a1 * b2 + a2 * b1)
     return out
+
+
+@njit(cache=True)
+def sum_into_pattern(inverse, vals, nnz, m):
+    """The ``m`` values of a fixed sparsity pattern from COO values: ``out[inverse[k]] +=
+    vals[k]`` for the first ``nnz`` triplets (duplicates summed)."""
+    out = np.zeros(m)
+    for k in range(nnz):
+        out[inverse[k]] += vals[k]
+    return out

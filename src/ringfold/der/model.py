@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
+from ..banded import bandwidth, folded_order
 from ..continuation import Evaluation
 from ..geometry import Ring
 from ..rotations import (
@@ -334,7 +335,10 @@ class DiscreteRingProblem:
             U_contact, coo, quad_c = terms
             quad += quad_c
             if coo is not None:
+                order = getattr(J, "band_order", None)
                 J = J + scipy.sparse.csc_matrix(coo, shape=J.shape)
+                if order is not None:  # the banded LU checks whether contact keeps it narrow
+                    J.band_order = order
         g = self._grad
         residual = g[self.free_dofs].copy()
         npts = len(self.loading_edges)
@@ -510,7 +514,16 @@ class DiscreteRingProblem:
                              gaps, stacking, closest)
 
     def _to_csc(self, nnz: int):
-        """CSC Hessian from the COO triplets; the (constant) pattern is analysed once."""
+        """CSC Hessian from the COO triplets; the (constant) pattern is analysed once.
+
+        In the natural numbering (free DOFs increasing) the matrix carries a
+        ``band_order`` attribute when the wrap-around couples free unknowns: the unknowns
+        with their blocks in the order ``0, N-1, 1, N-2, ...``
+        (:func:`ringfold.banded.folded_order`), in which the Hessian is banded despite the
+        wrap-around, for the engine's banded LU. Without it the matrix is banded as
+        numbered (edge 0 is a loading edge and node 0 is pinned, so the block that closes
+        the ring is prescribed), as is a renumbering for contact (:meth:`reorder`).
+        """
         n = self.size
         if getattr(self, "_pattern", None) is None or self._pattern[0] != nnz:
             key = self._cols[:nnz] * n + self._rows[:nnz]
@@ -518,14 +531,36 @@ class DiscreteRingProblem:
             indices = (uniq % n).astype(np.int32)
             counts = np.bincount(uniq // n, minlength=n)
             indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-            self._pattern = (nnz, inverse, indices, indptr, len(uniq))
-        _, inverse, indices, indptr, m = self._pattern
-        data = np.bincount(inverse, weights=self._vals[:nnz], minlength=m)
-        return scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+            band_order = None
+            if np.all(np.diff(self.free_dofs) > 0):  # natural numbering
+                rank = np.empty(self.N, dtype=np.int64)
+                rank[folded_order(self.N)] = np.arange(self.N)
+                position_key = rank[self.free_dofs // K.BLOCK] * K.BLOCK + self.free_dofs % K.BLOCK
+                folded = np.argsort(position_key, kind="stable")
+                position = np.empty(n, dtype=np.int64)
+                position[folded] = np.arange(n)
+                # the natural numbering is banded itself when the wrap-around block is prescribed
+                width = bandwidth(indptr, indices, position)
+                natural = bandwidth(indptr, indices, np.arange(n))
+                band_order, width = (folded, width) if max(width) < max(natural) else (None, natural)
+            else:
+                width = bandwidth(indptr, indices, np.arange(n))
+            self._pattern = (nnz, inverse.astype(np.int64), indices, indptr, len(uniq), band_order, width)
+        _, inverse, indices, indptr, m, band_order, width = self._pattern
+        data = K.sum_into_pattern(inverse, self._vals, nnz, m)
+        J = scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+        if band_order is not None:
+            J.band_order = band_order
+        J.band_width = width
+        return J
 
     def loading_moments(self, u: np.ndarray, theta: float) -> np.ndarray:
         """``M_bar_L`` of every loading point (half the couple applied there)."""
         self.evaluate(u, theta)
+        return self.last_loading_moments(theta)
+
+    def last_loading_moments(self, theta: float) -> np.ndarray:
+        """``M_bar_L`` of every loading point from the last evaluation (at ``theta``)."""
         _, dz, _ = self.prescribed(theta)
         out = []
         for e in self.loading_edges:

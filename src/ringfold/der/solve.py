@@ -44,6 +44,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
+from ..banded import BandedLU
 from ..continuation import (
     Branch,
     ContinuationSettings,
@@ -92,24 +93,40 @@ RESTART_RESIDUAL = 1e-6
 RESTART_TANGENT = 0.05
 
 
+#: Lanczos basis size of :func:`lowest_eigenvalues` (ARPACK's ``ncv``; ``None``: its
+#: default, 20). 12 vectors find the three lowest eigenvalues of the folding hexagon with
+#: 14 instead of 21 shift-invert solves per point, the same values to ~1e-12 (relative).
+LANCZOS_VECTORS: int | None = 12
+
+
 def lowest_eigenvalues(J, k: int = 3, shift: float = -1e-3, permc_spec: str = "NATURAL") -> np.ndarray:
     """The ``k`` eigenvalues of the symmetric sparse ``J`` nearest to ``shift`` (sorted).
 
     Shift-invert Lanczos about a shift just below zero: the soft, physical modes of the
     ring (eigenvalues ~1e-2 in normalized units at the default mesh) are found first;
-    a negative one marks an unstable direction under angle control. ``permc_spec`` is
-    the LU's column ordering (the natural one suits a Hessian numbered along the ring, or
-    renumbered for its contacts by :meth:`DiscreteRingProblem.reorder`). The Lanczos start
+    a negative one marks an unstable direction under angle control. The shifted matrix
+    is factored by LAPACK's banded LU (:class:`ringfold.banded.BandedLU`) when it is
+    banded in its ``band_order`` (as the problem's Hessians are without contact), else by
+    SuperLU with the column ordering ``permc_spec`` (the natural one suits a Hessian
+    numbered along the ring, or renumbered for its contacts by
+    :meth:`DiscreteRingProblem.reorder`). The Lanczos start
     vector is fixed (not ARPACK's random one), so identical inputs give identical values.
     """
     n = J.shape[0]
-    shifted = (J - shift * scipy.sparse.identity(n, format="csc")).tocsc()
     try:
-        lu = scipy.sparse.linalg.splu(shifted, permc_spec=permc_spec, diag_pivot_thresh=0.1)
-        op = scipy.sparse.linalg.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-        vals = scipy.sparse.linalg.eigsh(J, k=min(k, n - 2), sigma=shift, OPinv=op, which="LM", tol=1e-6,
+        banded = (BandedLU.factor(J.tocsc(), getattr(J, "band_order", None), shift,
+                                  width=getattr(J, "band_width", None)) if permc_spec == "NATURAL" else None)
+        if banded is not None:  # the Hessian is banded in its ``band_order``: LAPACK's banded LU
+            solve = banded.solve
+        else:
+            shifted = (J - shift * scipy.sparse.identity(n, format="csc")).tocsc()
+            solve = scipy.sparse.linalg.splu(shifted, permc_spec=permc_spec, diag_pivot_thresh=0.1).solve
+        op = scipy.sparse.linalg.LinearOperator((n, n), matvec=solve, dtype=float)
+        k_found = min(k, n - 2)
+        ncv = None if LANCZOS_VECTORS is None else min(n, max(2 * k_found + 1, LANCZOS_VECTORS))
+        vals = scipy.sparse.linalg.eigsh(J, k=k_found, sigma=shift, OPinv=op, which="LM", tol=1e-6,
                                          v0=np.cos(0.7 * np.arange(n)) + 0.5, return_eigenvectors=False,
-                                         maxiter=5000)
+                                         maxiter=5000, ncv=ncv)
     except (scipy.sparse.linalg.ArpackNoConvergence, RuntimeError):
         return np.full(k, np.nan)
     return np.sort(vals)
@@ -148,9 +165,9 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
         X, F, kap, _, qn = problem.nodes_and_frames(u, th)
         points[i], frames[i], curvature[i] = X, F, kap
         qnorm_err[i] = float(np.max(np.abs(qn - 1.0)))
-        moments[i] = problem.loading_moments(u, th)
+        J = problem.evaluate(u, th).jac_x
+        moments[i] = problem.last_loading_moments(th)
         if options.stability:
-            J = problem.evaluate(u, th).jac_x
             if problem.contact_active:
                 # contact couples edges far apart along the ring: the eigenvalues (which no
                 # numbering changes) from the Hessian renumbered for this configuration
