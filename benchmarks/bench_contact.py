@@ -7,9 +7,11 @@ renumbering, barrier, guarded steps). Prints, at 240 and 960 nodes, the wall tim
 every point included, as by default), the number of path points, the time per point,
 the ratio with/without and the growth exponent of the cost with the node count.
 Targets: contact costs at most twice the contact-free fold, and grows no faster than
-``N^1.5``. Single-threaded on purpose.
+``N^1.5``. Single-threaded on purpose. ``--before`` runs the same with the linear algebra
+before the banded solver (SuperLU for every factorisation, ARPACK's default Lanczos
+basis), for a before/after comparison.
 
-    python benchmarks/bench_contact.py [--quick] [--json PATH]
+    python benchmarks/bench_contact.py [--quick] [--before] [--json PATH]
 """
 
 from __future__ import annotations
@@ -39,7 +41,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="240 and 480 nodes only")
     parser.add_argument("--json", type=str, default=None, help="write the numbers to this file")
+    parser.add_argument("--before", action="store_true", help="the linear algebra before the banded solver")
     args = parser.parse_args()
+    if args.before:
+        import ringfold.banded
+        import ringfold.der.solve
+
+        ringfold.banded.BAND_LIMIT, ringfold.der.solve.LANCZOS_VECTORS = -1, None
+        print("linear algebra before the banded solver (SuperLU, ARPACK's default basis)")
     _fold(60, True)  # JIT warm-up (loads the on-disk cache of both kernels)
     sizes = [240, 480] if args.quick else [240, 960]
     rows = []

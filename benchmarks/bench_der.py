@@ -34,7 +34,8 @@ import numpy as np  # noqa: E402
 
 @contextlib.contextmanager
 def _baseline():
-    """The linear algebra before the banded solver: SuperLU everywhere, ARPACK's default ncv."""
+    """The linear algebra before the banded solver: SuperLU everywhere, ARPACK's default ncv
+    (private switches of ``ringfold.banded`` and ``ringfold.der.solve``)."""
     import ringfold.banded
     import ringfold.der.solve
 
@@ -49,10 +50,13 @@ def _baseline():
 def _fold(nodes: int, baseline: bool = False, stability: bool = True):
     from ringfold import Model, PolygonRing, fold
     from ringfold.der import DEROptions
+    from ringfold.der.solve import DEFAULT_CONTINUATION
 
+    settings = DEFAULT_CONTINUATION  # the same steps and tolerances before and after
     with _baseline() if baseline else contextlib.nullcontext():
         t0 = time.perf_counter()
-        result = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=nodes, stability=stability))
+        result = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=nodes, stability=stability),
+                      continuation=settings)
         return result, time.perf_counter() - t0
 
 

@@ -225,26 +225,52 @@ def test_identical_full_ring_folds_are_bitwise_identical():
 def test_banded_linear_algebra_decides_stability_like_the_sparse_lu(monkeypatch):
     """The straight hexagon's fold (0 to pi) with the banded LU and 12 Lanczos vectors
     (the default) against SuperLU and ARPACK's default basis (the algorithm before the
-    banded solver): the same path points, the same determinant signs, stability parities
-    and eigenvalue signs at every point, the eigenvalues and path to round-off."""
+    banded solver). At every point of the path: the same sign of ``det R_x`` (which the
+    engine's branch-point and stability-parity decisions use), the same lowest
+    eigenvalues (to round-off, so the same signs). Round-off steers the adaptive
+    steps (the two runs need not share their points), so the two folds agree in what
+    they conclude: status, special points, stable states, peak moment."""
     import ringfold.banded
     import ringfold.der.solve
+    from ringfold.continuation import _SparseLU
+    from ringfold.der.solve import lowest_eigenvalues
 
-    options = DEROptions(nodes=120)
-    fast = fold(PolygonRing(6, 0.0), model=Model.DER, options=options)
-    monkeypatch.setattr(ringfold.banded, "BAND_LIMIT", -1)
-    monkeypatch.setattr(ringfold.der.solve, "LANCZOS_VECTORS", None)
-    plain = fold(PolygonRing(6, 0.0), model=Model.DER, options=options)
+    ring, options = PolygonRing(6, 0.0), DEROptions(nodes=120)
+    fast = fold(ring, model=Model.DER, options=options)
+    problem = _problem(ring, nodes=120)
+    J = problem.evaluate(problem.deployed_guess(), 0.0).jac_x
+    assert _SparseLU(J).banded is not None  # the fast run did use the banded LU
+    signs, eigs = [], []
+    for u, th in zip(fast.model_data["unknowns"], fast.path.theta):
+        J = problem.evaluate(u, th).jac_x
+        signs.append(_SparseLU(J).det_sign)
+        eigs.append(lowest_eigenvalues(J))
+    with monkeypatch.context() as m:
+        m.setattr(ringfold.banded, "BAND_LIMIT", -1)
+        m.setattr(ringfold.der.solve, "LANCZOS_VECTORS", None)
+        plain_signs, plain_eigs = [], []
+        for u, th in zip(fast.model_data["unknowns"], fast.path.theta):
+            J = problem.evaluate(u, th).jac_x
+            lu = _SparseLU(J)
+            assert lu.banded is None
+            plain_signs.append(lu.det_sign)
+            plain_eigs.append(lowest_eigenvalues(J))
+        plain = fold(ring, model=Model.DER, options=options)
+    assert signs == plain_signs
+    # eigenvalues ~0.01-0.05 of a Hessian with |J|_1 ~ 2e9: any backward-stable solver
+    # finds them to ~eps |J| ~ 4e-7 at best; the two agree to 2e-8, and with the dense
+    # symmetric eigensolver to 1e-7
+    np.testing.assert_allclose(eigs, plain_eigs, rtol=0, atol=2e-8)
+    for i in range(0, len(fast.path), 20):
+        J = problem.evaluate(fast.model_data["unknowns"][i], fast.path.theta[i]).jac_x.toarray()
+        np.testing.assert_allclose(eigs[i], np.linalg.eigvalsh(0.5 * (J + J.T))[:3], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(fast.model_data["lowest_eigenvalues"], eigs, rtol=0, atol=0)
+    np.testing.assert_array_equal(np.sign(eigs), np.sign(plain_eigs))
     assert fast.status.ok and plain.status.ok
-    assert len(fast.path) == len(plain.path)
-    np.testing.assert_array_equal(fast.path.stability_parity, plain.path.stability_parity)
-    np.testing.assert_array_equal(fast.path.iterations, plain.path.iterations)
-    assert [(p.kind, p.index) for p in fast.special_points] == [(p.kind, p.index) for p in plain.special_points]
-    eig_fast, eig_plain = fast.model_data["lowest_eigenvalues"], plain.model_data["lowest_eigenvalues"]
-    np.testing.assert_array_equal(np.sign(eig_fast), np.sign(eig_plain))
-    np.testing.assert_allclose(eig_fast, eig_plain, rtol=1e-9)
-    np.testing.assert_allclose(fast.path.theta, plain.path.theta, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(fast.path.moment_bar, plain.path.moment_bar, rtol=1e-8)
+    assert [p.kind for p in fast.special_points] == [p.kind for p in plain.special_points]
+    assert np.all(fast.path.stability_parity == 0) and np.all(plain.path.stability_parity == 0)
     s_fast, s_plain = summarize(fast), summarize(plain)
-    assert s_fast.stable_states == pytest.approx(s_plain.stable_states, abs=1e-8)
-    assert s_fast.peak_moment == pytest.approx(s_plain.peak_moment, rel=1e-9)
+    assert len(s_fast.stable_states) == len(s_plain.stable_states)
+    assert s_fast.stable_states == pytest.approx(s_plain.stable_states, abs=1e-6)
+    assert s_fast.peak_moment == pytest.approx(s_plain.peak_moment, rel=1e-6)
+    assert fast.path.energy_bar[-1] == pytest.approx(plain.path.energy_bar[-1], rel=1e-6)
