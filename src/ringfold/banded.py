@@ -86,6 +86,22 @@ def _fill_band(indptr, indices, data, position, kl, ku, shift, ab):
 
 
 @numba.njit(cache=True)
+def _fill_lower_band(indptr, indices, data, position, kd, shift, ab):
+    """LAPACK symmetric band storage, lower (``ab[i - j, j] = A[i, j]`` for ``j <= i <=
+    j + kd``), of the renumbered ``A - shift I`` from the entries on and below its
+    diagonal; duplicates are summed, the rest is zero."""
+    n = indptr.shape[0] - 1
+    ab[:, :] = 0.0
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            d = position[indices[k]] - pj
+            if d >= 0:
+                ab[d, pj] += data[k]
+        ab[0, pj] -= shift
+
+
+@numba.njit(cache=True)
 def _det_sign(lu, kl, ku, piv):
     n = lu.shape[1]
     sign = 1
@@ -101,29 +117,43 @@ def _det_sign(lu, kl, ku, piv):
 
 
 class BandedLU:
-    """Banded LU of a renumbered sparse matrix (see the module docstring)."""
+    """Banded LU (or Cholesky) factors of a renumbered sparse matrix (see the module docstring).
 
-    __slots__ = ("lu", "piv", "kl", "ku", "order", "n")
+    ``cholesky`` is true when the factors are Cholesky's (:meth:`factor` with
+    ``symmetric=True`` on a positive definite matrix; its determinant is then positive).
+    """
 
-    def __init__(self, lu, piv, kl, ku, order):
+    __slots__ = ("lu", "piv", "kl", "ku", "order", "n", "cholesky")
+
+    def __init__(self, lu, piv, kl, ku, order, cholesky=False):
         self.lu, self.piv, self.kl, self.ku, self.order = lu, piv, kl, ku, order
         self.n = lu.shape[1]
+        self.cholesky = cholesky
 
     @classmethod
     def factor(cls, J, order: np.ndarray | None = None, shift: float = 0.0,
-               limit: int | None = None, width: tuple[int, int] | None = None) -> "BandedLU | None":
+               limit: int | None = None, width: tuple[int, int] | None = None,
+               symmetric: bool = False) -> "BandedLU | None":
         """Factor ``J - shift I`` (``J`` CSC, square); ``None`` if wider than ``limit``
         (default :data:`BAND_LIMIT`, read at the call: a negative value turns the banded
         path off, which the benchmarks use for the sparse-LU baseline). ``width``: the
         ``(kl, ku)`` of the renumbered pattern when the caller knows it (a problem whose
         pattern is fixed); otherwise it is measured.
 
-        Raises ``RuntimeError`` if the matrix is exactly singular (a zero pivot), like
-        scipy's sparse LU.
+        ``symmetric=True`` declares ``J`` symmetric (the caller's promise: only the
+        entries on and below the diagonal are read for Cholesky): a banded Cholesky
+        factorization (LAPACK ``dpbtrf``, a quarter of the LU's work) is tried first and
+        kept if the matrix is positive definite, else the LU is computed.
+
+        Raises ``RuntimeError`` if the matrix is exactly singular (a zero pivot of the
+        LU), like scipy's sparse LU.
         """
         from scipy.linalg import lapack
 
         n = J.shape[0]
+        limit = BAND_LIMIT if limit is None else limit
+        if limit < 0:
+            return None
         if order is None:
             position = np.arange(n, dtype=np.int64)
         else:
@@ -132,12 +162,18 @@ class BandedLU:
             position[order] = np.arange(n, dtype=np.int64)
         indptr = np.asarray(J.indptr)
         indices = np.asarray(J.indices)
-        limit = BAND_LIMIT if limit is None else limit
         kl, ku = _bandwidth(indptr, indices, position) if width is None else width
         if kl > limit or ku > limit:
             return None
+        data = np.asarray(J.data, dtype=float)
+        if symmetric and kl == ku:
+            ab = np.empty((kl + 1, n), order="F")
+            _fill_lower_band(indptr, indices, data, position, kl, float(shift), ab)
+            c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
+            if info == 0:
+                return cls(c, None, kl, ku, order, cholesky=True)
         ab = np.empty((2 * kl + ku + 1, n), order="F")
-        _fill_band(indptr, indices, np.asarray(J.data, dtype=float), position, kl, ku, float(shift), ab)
+        _fill_band(indptr, indices, data, position, kl, ku, float(shift), ab)
         lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
         if info < 0:  # pragma: no cover - a wrong argument, not a property of the matrix
             raise ValueError(f"dgbtrf: illegal argument {-info}")
@@ -151,9 +187,12 @@ class BandedLU:
 
         b = np.asarray(b, dtype=float)
         rhs = b if self.order is None else b[self.order]
-        x, info = lapack.dgbtrs(self.lu, self.kl, self.ku, rhs, self.piv)
+        if self.cholesky:
+            x, info = lapack.dpbtrs(self.lu, rhs, lower=1)
+        else:
+            x, info = lapack.dgbtrs(self.lu, self.kl, self.ku, rhs, self.piv)
         if info != 0:  # pragma: no cover
-            raise ValueError(f"dgbtrs: illegal argument {-info}")
+            raise ValueError(f"banded solve: illegal argument {-info}")
         if self.order is None:
             return x
         out = np.empty_like(x)
@@ -162,5 +201,8 @@ class BandedLU:
 
     @property
     def det_sign(self) -> int:
-        """Sign of ``det(J - shift I)`` (0 never occurs: a zero pivot raises in :meth:`factor`)."""
+        """Sign of ``det(J - shift I)`` (+1 for Cholesky factors; 0 never occurs: a zero
+        pivot raises in :meth:`factor`)."""
+        if self.cholesky:
+            return 1
         return int(_det_sign(self.lu, self.kl, self.ku, self.piv))

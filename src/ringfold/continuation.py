@@ -230,7 +230,10 @@ class _SparseLU:
     attribute gives (position -> unknown; a problem whose unknowns go round a ring sets
     it to :func:`ringfold.banded.folded_order`), is factored by LAPACK's banded LU with
     partial pivoting (:class:`ringfold.banded.BandedLU`); a ``band_width`` attribute
-    ``(kl, ku)`` saves measuring the band (it must be that of the renumbered pattern). Otherwise SuperLU with the
+    ``(kl, ku)`` saves measuring the band (it must be that of the renumbered pattern), and
+    ``band_symmetric = True`` (the problem's promise that the matrix is symmetric, as a
+    Hessian is) lets a banded Cholesky factorization serve wherever the matrix is
+    positive definite (its determinant is then positive). Otherwise SuperLU with the
     natural column order (the problems here order unknowns along the ring, which makes
     their Jacobians banded) and a relaxed pivoting threshold that prefers the diagonal, as
     suits the nearly symmetric Jacobians of energies.
@@ -240,8 +243,9 @@ class _SparseLU:
         from .banded import BandedLU
 
         order, width = getattr(J, "band_order", None), getattr(J, "band_width", None)
+        symmetric = bool(getattr(J, "band_symmetric", False))
         J = J.tocsc()
-        self.banded = BandedLU.factor(J, order, width=width)
+        self.banded = BandedLU.factor(J, order, width=width, symmetric=symmetric)
         if self.banded is None:
             import scipy.sparse.linalg
 

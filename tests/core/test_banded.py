@@ -105,3 +105,26 @@ def test_engine_lu_uses_the_band_order_and_falls_back_when_wide(monkeypatch):
     assert np.max(np.abs(plain.solve(b) - x)) <= 1e-13 * scale
     monkeypatch.setattr(banded, "BAND_LIMIT", -1)  # the switch the benchmark's baseline uses
     assert _SparseLU(J).banded is None
+
+
+def test_symmetric_positive_definite_matrices_use_cholesky_and_others_the_lu():
+    rng = np.random.default_rng(8)
+    A = _ring_matrix(40, 7, rng)
+    eig = np.linalg.eigvalsh(A)
+    J = scipy.sparse.csc_matrix(A)
+    b = rng.standard_normal(len(A))
+    order = folded_order(40, 7)
+    for shift, definite in ((eig[0] - 1e-2, True), (eig[0] + 1e-2, False), (eig[5] - 1e-2, False)):
+        lu = BandedLU.factor(J, order, shift, symmetric=True)
+        assert lu.cholesky is definite
+        B = A - shift * np.eye(len(A))
+        assert lu.det_sign == int(np.sign(np.linalg.slogdet(B)[0]))
+        x = np.linalg.solve(B, b)
+        assert np.linalg.norm(lu.solve(b) - x) <= 1e-12 * np.linalg.cond(B) * np.linalg.norm(x)
+    # diagonally dominant: well conditioned, Cholesky to 1e-12 relative
+    A_dd = _ring_matrix(40, 7, rng, shift=80.0)
+    lu = BandedLU.factor(scipy.sparse.csc_matrix(A_dd), order, symmetric=True)
+    assert lu.cholesky and lu.det_sign == 1
+    x = np.linalg.solve(A_dd, b)
+    assert np.linalg.norm(lu.solve(b) - x) <= 1e-12 * np.linalg.norm(x)
+    np.testing.assert_allclose(lu.solve(np.column_stack([b, 2 * b])), np.column_stack([x, 2 * x]), rtol=1e-12)

@@ -105,8 +105,9 @@ def lowest_eigenvalues(J, k: int = 3, shift: float = -1e-3, permc_spec: str = "N
     Shift-invert Lanczos about a shift just below zero: the soft, physical modes of the
     ring (eigenvalues ~1e-2 in normalized units at the default mesh) are found first;
     a negative one marks an unstable direction under angle control. The shifted matrix
-    is factored by LAPACK's banded LU (:class:`ringfold.banded.BandedLU`) when it is
-    banded in its ``band_order`` (as the problem's Hessians are without contact), else by
+    is factored by LAPACK's banded Cholesky (banded LU where it is not positive
+    definite; :class:`ringfold.banded.BandedLU`) when it is banded in its
+    ``band_order`` (as the problem's Hessians are without contact), else by
     SuperLU with the column ordering ``permc_spec`` (the natural one suits a Hessian
     numbered along the ring, or renumbered for its contacts by
     :meth:`DiscreteRingProblem.reorder`). The Lanczos start
@@ -115,7 +116,8 @@ def lowest_eigenvalues(J, k: int = 3, shift: float = -1e-3, permc_spec: str = "N
     n = J.shape[0]
     try:
         banded = (BandedLU.factor(J.tocsc(), getattr(J, "band_order", None), shift,
-                                  width=getattr(J, "band_width", None)) if permc_spec == "NATURAL" else None)
+                                  width=getattr(J, "band_width", None), symmetric=True)
+                  if permc_spec == "NATURAL" else None)
         if banded is not None:  # the Hessian is banded in its ``band_order``: LAPACK's banded LU
             solve = banded.solve
         else:
