@@ -54,9 +54,10 @@ def _fold(nodes: int, baseline: bool = False, stability: bool = True):
 
     settings = DEFAULT_CONTINUATION  # the same steps and tolerances before and after
     with _baseline() if baseline else contextlib.nullcontext():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=nodes, stability=stability),
                       continuation=settings)
+        _fold.cpu = time.process_time() - c0
         return result, time.perf_counter() - t0
 
 
@@ -64,29 +65,31 @@ def _dense_fold(nodes: int):
     """Plain baseline: the sparse Hessian converted to a dense matrix before every solve."""
     from ringfold.der import model as der_model
 
-    original = der_model.DiscreteRingProblem._to_csc
+    original = der_model.DiscreteRingProblem._csc
 
-    def dense_csc(self, nnz):
-        return original(self, nnz).toarray()
+    def dense_csc(self, data):
+        return original(self, data).toarray()
 
-    der_model.DiscreteRingProblem._to_csc = dense_csc
+    der_model.DiscreteRingProblem._csc = dense_csc
     try:
         return _fold(nodes, stability=False)
     finally:
-        der_model.DiscreteRingProblem._to_csc = original
+        der_model.DiscreteRingProblem._csc = original
 
 
 def _measure(nodes: int, repeats: int, baseline: bool) -> dict:
     from ringfold import summarize
 
-    walls = []
+    walls, cpus = [], []
     for _ in range(repeats):
         result, wall = _fold(nodes, baseline)
         walls.append(wall)
+        cpus.append(_fold.cpu)
     s = summarize(result)
     return {"nodes": len(result.node_s), "unknowns": int(result.model_data["unknowns"].shape[1]),
             "points": len(result.path), "newton_iterations": int(np.sum(result.path.iterations)),
-            "wall_median": statistics.median(walls), "wall_min": min(walls), "fold_seconds": result.wall_seconds,
+            "wall_median": statistics.median(walls), "wall_min": min(walls), "cpu_median": statistics.median(cpus),
+            "fold_seconds": result.wall_seconds,
             "peak_moment": s.peak_moment, "energy_at_pi": float(result.path.energy_bar[-1]),
             "packing_ratio": s.packing_ratio, "status": result.status.value}
 
@@ -113,16 +116,17 @@ def main() -> None:
     _fold(60, baseline=True)
     sizes = [120, 240] if args.quick else [120, 240, 480, 960]
     rows, base = [], []
-    print(f"straight hexagon, 0 to pi with stability; wall s as median / min over {repeats} repeat(s)")
+    print(f"straight hexagon, 0 to pi with stability; wall s as median / min over {repeats} repeat(s), "
+          f"CPU s (process time, median; less sensitive to other jobs on the machine)")
     print(f"{'nodes':>6} {'unknowns':>9} {'algorithm':>9} {'points':>7} {'Newton':>7} {'median s':>9} {'min s':>7} "
-          f"{'ms/point':>9} {'speed-up':>9} {'peak M':>10}")
+          f"{'CPU s':>6} {'ms/point':>9} {'speed-up':>9} {'peak M':>10}")
     for n in sizes:
         for baseline, sink in ((True, base), (False, rows)):
             r = _measure(n, repeats, baseline)
             sink.append(r)
             speed = f"{base[-1]['wall_median'] / r['wall_median']:.2f}x" if not baseline else "-"
             print(f"{r['nodes']:>6} {r['unknowns']:>9} {'before' if baseline else 'banded':>9} {r['points']:>7} "
-                  f"{r['newton_iterations']:>7} {r['wall_median']:>9.2f} {r['wall_min']:>7.2f} "
+                  f"{r['newton_iterations']:>7} {r['wall_median']:>9.2f} {r['wall_min']:>7.2f} {r['cpu_median']:>6.2f} "
                   f"{1e3 * r['wall_median'] / r['points']:>9.1f} {speed:>9} {r['peak_moment']:>10.6f}")
     out = {"repeats": repeats, "rows": rows, "baseline_rows": base, "rod_peak_moment": rod.peak_moment}
     for label, sel in (("banded", rows), ("before", base)):

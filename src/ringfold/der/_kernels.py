@@ -31,11 +31,14 @@ HESS_PER_EDGE = 64 + 100
 
 
 @njit(cache=True)
-def _scatter(dofs, g_loc, H_loc, free, dfix, grad, rows, cols, vals, nnz, jtheta):
+def _scatter(dofs, g_loc, H_loc, free, dfix, grad, rows, cols, vals, nnz, jtheta, into=False):
     """Add a local gradient/Hessian; split the Hessian into free-free COO entries, the
     free-fixed product with ``dfix`` (into ``jtheta``) and the fixed-fixed quadratic form.
 
-    Zero entries are kept, so the COO pattern is the same at every evaluation."""
+    Zero entries are kept, so the COO pattern is the same at every evaluation. With
+    ``into``, the free-free entries are summed straight into the values of the known
+    pattern instead: ``vals[rows[k]] += h`` for the ``k``-th entry (``rows`` the map from
+    COO entry to pattern value, ``cols`` unused)."""
     n = dofs.shape[0]
     quad = 0.0
     for m in range(n):
@@ -48,9 +51,12 @@ def _scatter(dofs, g_loc, H_loc, free, dfix, grad, rows, cols, vals, nnz, jtheta
             fk = free[dk]
             if fm >= 0:
                 if fk >= 0:
-                    rows[nnz] = fm
-                    cols[nnz] = fk
-                    vals[nnz] = h
+                    if into:
+                        vals[rows[nnz]] += h
+                    else:
+                        rows[nnz] = fm
+                        cols[nnz] = fk
+                        vals[nnz] = h
                     nnz += 1
                 else:
                     jtheta[fm] += h * dfix[dk]
@@ -60,12 +66,15 @@ def _scatter(dofs, g_loc, H_loc, free, dfix, grad, rows, cols, vals, nnz, jtheta
 
 
 @njit(cache=True)
-def assemble(X, Q, Kbar, wrap, inv_lvor, stiff, ell, k_s, k_n, free, dfix, rows, cols, vals, grad, jtheta, energies):
+def assemble(X, Q, Kbar, wrap, inv_lvor, stiff, ell, k_s, k_n, free, dfix, rows, cols, vals, grad, jtheta, energies,
+             into=False):
     """Energy terms, full gradient (7N) and the Hessian split by ``free``.
 
     ``free[d]`` is the index of global DOF ``d`` among the unknowns or -1 if prescribed;
     ``dfix`` holds ``d(prescribed values)/dtheta`` (zero elsewhere). Writes COO triplets
-    of the free-free Hessian into ``rows, cols, vals``, ``jtheta = H_free,fixed dfix``,
+    of the free-free Hessian into ``rows, cols, vals`` (with ``into``: sums them into the
+    zeroed values ``vals`` of the pattern known from an earlier call, ``rows`` mapping each
+    triplet to its value, see :func:`_scatter`), ``jtheta = H_free,fixed dfix``,
     ``energies = [bending, twisting, stretching, gauge]``; returns ``(nnz, quad)`` with
     ``quad = dfix^T H_fixed,fixed dfix``.
     """
@@ -127,7 +136,7 @@ def assemble(X, Q, Kbar, wrap, inv_lvor, stiff, ell, k_s, k_n, free, dfix, rows,
         for m in range(4):
             dofs8[m] = BLOCK * ia + 3 + m
             dofs8[4 + m] = BLOCK * ib + 3 + m
-        nnz, qd = _scatter(dofs8, g8, H8, free, dfix, grad, rows, cols, vals, nnz, jtheta)
+        nnz, qd = _scatter(dofs8, g8, H8, free, dfix, grad, rows, cols, vals, nnz, jtheta, into)
         quad += qd
 
     dofs10 = np.empty(10, dtype=np.int64)
@@ -188,7 +197,7 @@ def assemble(X, Q, Kbar, wrap, inv_lvor, stiff, ell, k_s, k_n, free, dfix, rows,
             dofs10[3 + m] = BLOCK * jn + m
         for k in range(4):
             dofs10[6 + k] = BLOCK * j + 3 + k
-        nnz, qd = _scatter(dofs10, g10, H10, free, dfix, grad, rows, cols, vals, nnz, jtheta)
+        nnz, qd = _scatter(dofs10, g10, H10, free, dfix, grad, rows, cols, vals, nnz, jtheta, into)
         quad += qd
     return nnz, quad
 

@@ -322,10 +322,20 @@ class DiscreteRingProblem:
         Z = z.reshape(self.N, K.BLOCK)
         X = np.ascontiguousarray(Z[:, :3])
         Q = np.ascontiguousarray(Z[:, 3:])
-        nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
-                               self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
-                               self._jt, self._en)
-        J = self._to_csc(nnz)
+        pattern = getattr(self, "_pattern", None)
+        if pattern is None:  # COO triplets, from which the pattern is analysed once
+            nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
+                                   self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
+                                   self._jt, self._en, False)
+            J = self._to_csc(nnz)
+        else:  # summed straight into the values of the known pattern
+            data = np.zeros(pattern[4])
+            nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
+                                   self.k_n, self.free_index, dz, pattern[1], self._cols, data, self._grad,
+                                   self._jt, self._en, True)
+            if nnz != pattern[0]:  # pragma: no cover - the free set changed without resetting the pattern
+                raise RuntimeError(f"Hessian pattern of {pattern[0]} entries used for {nnz}")
+            J = self._csc(data)
         U_contact = 0.0
         if self.contact is not None:
             terms = self._contact_terms(X, Q, dz)
@@ -523,6 +533,8 @@ class DiscreteRingProblem:
         wrap-around, for the engine's banded LU. Without it the matrix is banded as
         numbered (edge 0 is a loading edge and node 0 is pinned, so the block that closes
         the ring is prescribed), as is a renumbering for contact (:meth:`reorder`).
+        ``band_width`` is the band's ``(kl, ku)`` and ``band_symmetric`` says it is a
+        Hessian (the banded solver may use Cholesky where it is positive definite).
         """
         n = self.size
         if getattr(self, "_pattern", None) is None or self._pattern[0] != nnz:
@@ -547,11 +559,17 @@ class DiscreteRingProblem:
                 width = bandwidth(indptr, indices, np.arange(n))
             self._pattern = (nnz, inverse.astype(np.int64), indices, indptr, len(uniq), band_order, width)
         _, inverse, indices, indptr, m, band_order, width = self._pattern
-        data = K.sum_into_pattern(inverse, self._vals, nnz, m)
+        return self._csc(K.sum_into_pattern(inverse, self._vals, nnz, m))
+
+    def _csc(self, data: np.ndarray):
+        """The CSC Hessian with the values ``data`` of the analysed pattern (see :meth:`_to_csc`)."""
+        n = self.size
+        _, _, indices, indptr, _, band_order, width = self._pattern
         J = scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
         if band_order is not None:
             J.band_order = band_order
         J.band_width = width
+        J.band_symmetric = True  # a Hessian (symmetric to round-off: assembled from symmetric blocks)
         return J
 
     def loading_moments(self, u: np.ndarray, theta: float) -> np.ndarray:
