@@ -32,8 +32,9 @@ def _fold(nodes: int, contact: bool):
     from ringfold import Model, PolygonRing, fold
     from ringfold.der import DEROptions
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=nodes, contact=contact or None))
+    _fold.cpu = time.process_time() - c0
     return result, time.perf_counter() - t0
 
 
@@ -52,19 +53,19 @@ def main() -> None:
     _fold(60, True)  # JIT warm-up (loads the on-disk cache of both kernels)
     sizes = [240, 480] if args.quick else [240, 960]
     rows = []
-    print(f"{'nodes':>6} {'contact':>8} {'points':>7} {'wall s':>8} {'ms/point':>9} {'pairs at end':>13} "
+    print(f"{'nodes':>6} {'contact':>8} {'points':>7} {'wall s':>8} {'CPU s':>6} {'ms/point':>9} {'pairs at end':>13} "
           f"{'min gap':>8} {'renumber':>9}")
     for n in sizes:
         for contact in (False, True):
             result, wall = _fold(n, contact)
             md = result.model_data
             row = {"nodes": len(result.node_s), "contact": contact, "points": len(result.path), "wall_seconds": wall,
-                   "status": result.status.value}
+                   "cpu_seconds": _fold.cpu, "status": result.status.value}
             if contact:
                 row.update(pairs_at_end=int(md["contact_pairs"][-1]), min_gap=float(np.min(md["contact_min_gap"])),
                            renumberings=int(md["contact_renumberings"]))
             rows.append(row)
-            print(f"{row['nodes']:>6} {'yes' if contact else 'no':>8} {row['points']:>7} {wall:>8.2f} "
+            print(f"{row['nodes']:>6} {'yes' if contact else 'no':>8} {row['points']:>7} {wall:>8.2f} {_fold.cpu:>6.2f} "
                   f"{1e3 * wall / row['points']:>9.1f} {row.get('pairs_at_end', '-'):>13} "
                   f"{row.get('min_gap', float('nan')):>8.4f} {row.get('renumberings', '-'):>9}")
     out = {"rows": rows}

@@ -24,12 +24,19 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["BAND_LIMIT", "BandedLU", "bandwidth", "folded_order"]
+__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order"]
 
 #: Widest band (sub- or super-diagonals) factored here; a banded LU costs
 #: ``~2 n kl (kl + ku)`` flops, which beyond this loses to a sparse LU that skips the
 #: zeros inside the band.
 BAND_LIMIT = 48
+
+#: Widest band of a matrix declared symmetric for which a banded Cholesky
+#: factorization (``~n kd^2`` flops) is still tried beyond :data:`BAND_LIMIT`; if the
+#: matrix is not positive definite the caller gets ``None`` (a sparse LU) rather than a
+#: wide banded LU. Measured on the contact Hessians of the folding hexagon (bands of
+#: 50-70 after renumbering): 0.8 ms against 3-10 ms for SuperLU at 1669 unknowns.
+CHOLESKY_LIMIT = 96
 
 
 def folded_order(blocks: int, block: int = 1) -> np.ndarray:
@@ -143,7 +150,8 @@ class BandedLU:
         ``symmetric=True`` declares ``J`` symmetric (the caller's promise: only the
         entries on and below the diagonal are read for Cholesky): a banded Cholesky
         factorization (LAPACK ``dpbtrf``, a quarter of the LU's work) is tried first and
-        kept if the matrix is positive definite, else the LU is computed.
+        kept if the matrix is positive definite, else the LU is computed; up to
+        :data:`CHOLESKY_LIMIT` for the Cholesky attempt alone (``None`` if it fails).
 
         Raises ``RuntimeError`` if the matrix is exactly singular (a zero pivot of the
         LU), like scipy's sparse LU.
@@ -163,7 +171,8 @@ class BandedLU:
         indptr = np.asarray(J.indptr)
         indices = np.asarray(J.indices)
         kl, ku = _bandwidth(indptr, indices, position) if width is None else width
-        if kl > limit or ku > limit:
+        wide = kl > limit or ku > limit
+        if wide and not (symmetric and kl == ku and kl <= CHOLESKY_LIMIT and limit >= 0):
             return None
         data = np.asarray(J.data, dtype=float)
         if symmetric and kl == ku:
@@ -172,6 +181,8 @@ class BandedLU:
             c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
             if info == 0:
                 return cls(c, None, kl, ku, order, cholesky=True)
+            if wide:  # not positive definite: a sparse LU beats a wide banded one
+                return None
         ab = np.empty((2 * kl + ku + 1, n), order="F")
         _fill_band(indptr, indices, data, position, kl, ku, float(shift), ab)
         lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)

@@ -128,3 +128,24 @@ def test_symmetric_positive_definite_matrices_use_cholesky_and_others_the_lu():
     x = np.linalg.solve(A_dd, b)
     assert np.linalg.norm(lu.solve(b) - x) <= 1e-12 * np.linalg.norm(x)
     np.testing.assert_allclose(lu.solve(np.column_stack([b, 2 * b])), np.column_stack([x, 2 * x]), rtol=1e-12)
+
+
+def test_wide_symmetric_bands_get_cholesky_or_nothing():
+    """Beyond BAND_LIMIT a declared-symmetric matrix is factored by Cholesky if it is
+    positive definite, else left to the sparse LU (None), never to a wide banded LU."""
+    rng = np.random.default_rng(2)
+    n = 400
+    A = np.zeros((n, n))
+    for d in range(0, 61):
+        v = rng.standard_normal(n - d)
+        A += np.diag(v, -d) + (np.diag(v, d) if d else 0)
+    eig = np.linalg.eigvalsh(A)
+    J = scipy.sparse.csc_matrix(A)
+    assert BandedLU.factor(J) is None  # 60 > BAND_LIMIT
+    lu = BandedLU.factor(J, shift=eig[0] - 1.0, symmetric=True)
+    assert lu.cholesky and lu.det_sign == 1
+    B = A - (eig[0] - 1.0) * np.eye(n)
+    b = rng.standard_normal(n)
+    x = np.linalg.solve(B, b)
+    assert np.linalg.norm(lu.solve(b) - x) <= 1e-12 * np.linalg.cond(B) * np.linalg.norm(x)
+    assert BandedLU.factor(J, shift=eig[2] + 1e-3, symmetric=True) is None

@@ -349,6 +349,7 @@ class DiscreteRingProblem:
                 J = J + scipy.sparse.csc_matrix(coo, shape=J.shape)
                 if order is not None:  # the banded LU checks whether contact keeps it narrow
                     J.band_order = order
+                J.band_symmetric = True  # the contact energy's Hessian is symmetric too
         g = self._grad
         residual = g[self.free_dofs].copy()
         npts = len(self.loading_edges)
