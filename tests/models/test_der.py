@@ -274,3 +274,35 @@ def test_banded_linear_algebra_decides_stability_like_the_sparse_lu(monkeypatch)
     assert s_fast.stable_states == pytest.approx(s_plain.stable_states, abs=1e-6)
     assert s_fast.peak_moment == pytest.approx(s_plain.peak_moment, rel=1e-6)
     assert fast.path.energy_bar[-1] == pytest.approx(plain.path.energy_bar[-1], rel=1e-6)
+
+
+def test_wrap_around_hessian_is_factored_in_the_folded_order():
+    """A free ring (only six rigid-motion DOFs pinned) couples its last and first blocks:
+    its Hessian carries the folded ``band_order``, in which the engine's banded LU solves
+    and signs it like SuperLU in the natural numbering."""
+    import scipy.sparse.linalg
+
+    from ringfold.banded import bandwidth
+    from ringfold.continuation import _SparseLU
+    from ringfold.der.free import FreeRingProblem
+
+    ring = PolygonRing(6, -1.0)
+    problem = FreeRingProblem(ring, STIFF.alpha, STIFF.beta, stretch_stiffness_bar(ring, Section(), Material(), STIFF),
+                              DEROptions(nodes=60))
+    u = problem.pin(np.concatenate([problem.Xbar, problem.Qbar], axis=1).reshape(-1))
+    rng = np.random.default_rng(4)
+    J = problem.evaluate(u + 1e-3 * rng.standard_normal(len(u)), 0.0).jac_x
+    n = J.shape[0]
+    assert max(bandwidth(J.indptr, J.indices, np.arange(n))) > n // 2  # the wrap-around
+    position = np.empty(n, dtype=np.int64)
+    position[J.band_order] = np.arange(n)
+    assert tuple(J.band_width) == bandwidth(J.indptr, J.indices, position) and max(J.band_width) <= 20
+    fast = _SparseLU(J)
+    assert fast.banded is not None
+    b = rng.standard_normal(n)
+    reference = scipy.sparse.linalg.splu(J.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.1)
+    x, x_ref = fast.solve(b), reference.solve(b)
+    # cond(J) ~ 5e7: both solutions agree to ~cond * eps (measured 4e-11), residuals at round-off
+    assert np.linalg.norm(J @ x - b) <= 1e-9 * np.linalg.norm(b)
+    np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-8 * np.abs(x_ref).max())
+    assert fast.det_sign == int(np.sign(np.linalg.slogdet(J.toarray())[0]))
