@@ -142,12 +142,14 @@ def main() -> None:
           + ", ".join(f"{k} {v:.1e}" for k, v in changes.items()))
     r240 = next((r for r in rows if r["nodes"] >= 240), None)
     if r240:
-        print(f"target 240 nodes <= 1 s: {r240['wall_median']:.2f} s -> {'met' if r240['wall_median'] <= 1 else 'missed'}")
+        met = "met" if r240["wall_median"] <= 1 else "missed"
+        print(f"target 240 nodes <= 1 s: {r240['wall_median']:.2f} s -> {met}")
     r960 = next((r for r in rows if r["nodes"] >= 960), None)
     if r960 and r240:
         g = float(np.log(r960["wall_median"] / r240["wall_median"]) / np.log(r960["nodes"] / r240["nodes"]))
         out["growth_240_960"] = g
-        print(f"target 960 nodes <= 5 s: {r960['wall_median']:.2f} s -> {'met' if r960['wall_median'] <= 5 else 'missed'}; "
+        met = "met" if r960["wall_median"] <= 5 else "missed"
+        print(f"target 960 nodes <= 5 s: {r960['wall_median']:.2f} s -> {met}; "
               f"growth 240 -> 960 N^{g:.2f} (target <= N^1.2: {'met' if g <= 1.2 else 'missed'})")
     if args.dense:
         result, wall_dense = _dense_fold(120)

@@ -3,11 +3,12 @@
 Contract: :meth:`BandedLU.factor` takes a scipy CSC matrix ``J`` (``n x n``), optionally
 a symmetric renumbering ``order`` (position ``i`` of the band holds unknown
 ``order[i]``) and a diagonal shift, and returns the banded LU with partial pivoting of
-``P (J - shift I) P^T`` (LAPACK's ``dgbtrf``), or ``None`` when the renumbered matrix is wider than :data:`BAND_LIMIT` on
-either side of the diagonal (the caller then uses a general sparse LU).
-:meth:`BandedLU.solve` solves with ``J - shift I`` in the original numbering;
-:attr:`BandedLU.det_sign` is the sign of its determinant (a symmetric renumbering does
-not change it).
+``P (J - shift I) P^T`` (LAPACK's ``dgbtrf``; Cholesky, ``dpbtrf``, for a matrix declared
+symmetric where it is positive definite), or ``None`` when the renumbered matrix is wider
+than :data:`BAND_LIMIT` on either side of the diagonal (the caller then uses a general
+sparse LU). :meth:`BandedLU.solve` solves with ``J - shift I`` in the original
+numbering; :attr:`BandedLU.det_sign` is the sign of its determinant (a symmetric
+renumbering does not change it).
 
 Why: the unknowns of a closed ring numbered along the ring give a banded Jacobian except
 for the wrap-around that closes it; numbered ``0, N-1, 1, N-2, ...`` (:func:`folded_order`)
