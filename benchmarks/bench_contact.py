@@ -7,9 +7,11 @@ renumbering, barrier, guarded steps). Prints, at 240 and 960 nodes, the wall tim
 every point included, as by default), the number of path points, the time per point,
 the ratio with/without and the growth exponent of the cost with the node count.
 Targets: contact costs at most twice the contact-free fold, and grows no faster than
-``N^1.5``. Single-threaded on purpose.
+``N^1.5``. Single-threaded on purpose. ``--before`` runs the same with the linear algebra
+before the banded solver (SuperLU for every factorisation, ARPACK's default Lanczos
+basis), for a before/after comparison.
 
-    python benchmarks/bench_contact.py [--quick] [--json PATH]
+    python benchmarks/bench_contact.py [--quick] [--before] [--json PATH]
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ def _fold(nodes: int, contact: bool):
     from ringfold import Model, PolygonRing, fold
     from ringfold.der import DEROptions
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=nodes, contact=contact or None))
+    _fold.cpu = time.process_time() - c0
     return result, time.perf_counter() - t0
 
 
@@ -39,23 +42,30 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="240 and 480 nodes only")
     parser.add_argument("--json", type=str, default=None, help="write the numbers to this file")
+    parser.add_argument("--before", action="store_true", help="the linear algebra before the banded solver")
     args = parser.parse_args()
+    if args.before:
+        import ringfold.banded
+        import ringfold.der.solve
+
+        ringfold.banded.BAND_LIMIT, ringfold.der.solve.LANCZOS_VECTORS = -1, None
+        print("linear algebra before the banded solver (SuperLU, ARPACK's default basis)")
     _fold(60, True)  # JIT warm-up (loads the on-disk cache of both kernels)
     sizes = [240, 480] if args.quick else [240, 960]
     rows = []
-    print(f"{'nodes':>6} {'contact':>8} {'points':>7} {'wall s':>8} {'ms/point':>9} {'pairs at end':>13} "
+    print(f"{'nodes':>6} {'contact':>8} {'points':>7} {'wall s':>8} {'CPU s':>6} {'ms/point':>9} {'pairs at end':>13} "
           f"{'min gap':>8} {'renumber':>9}")
     for n in sizes:
         for contact in (False, True):
             result, wall = _fold(n, contact)
             md = result.model_data
             row = {"nodes": len(result.node_s), "contact": contact, "points": len(result.path), "wall_seconds": wall,
-                   "status": result.status.value}
+                   "cpu_seconds": _fold.cpu, "status": result.status.value}
             if contact:
                 row.update(pairs_at_end=int(md["contact_pairs"][-1]), min_gap=float(np.min(md["contact_min_gap"])),
                            renumberings=int(md["contact_renumberings"]))
             rows.append(row)
-            print(f"{row['nodes']:>6} {'yes' if contact else 'no':>8} {row['points']:>7} {wall:>8.2f} "
+            print(f"{row['nodes']:>6} {'yes' if contact else 'no':>8} {row['points']:>7} {wall:>8.2f} {_fold.cpu:>6.2f} "
                   f"{1e3 * wall / row['points']:>9.1f} {row.get('pairs_at_end', '-'):>13} "
                   f"{row.get('min_gap', float('nan')):>8.4f} {row.get('renumberings', '-'):>9}")
     out = {"rows": rows}

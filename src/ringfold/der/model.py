@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
+from ..banded import bandwidth, folded_order
 from ..continuation import Evaluation
 from ..geometry import Ring
 from ..rest_shape import discrete_rest_curvatures
@@ -325,10 +326,20 @@ class DiscreteRingProblem:
         Z = z.reshape(self.N, K.BLOCK)
         X = np.ascontiguousarray(Z[:, :3])
         Q = np.ascontiguousarray(Z[:, 3:])
-        nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
-                               self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
-                               self._jt, self._en)
-        J = self._to_csc(nnz)
+        pattern = getattr(self, "_pattern", None)
+        if pattern is None:  # COO triplets, from which the pattern is analysed once
+            nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
+                                   self.k_n, self.free_index, dz, self._rows, self._cols, self._vals, self._grad,
+                                   self._jt, self._en, False)
+            J = self._to_csc(nnz)
+        else:  # summed straight into the values of the known pattern
+            data = np.zeros(pattern[4])
+            nnz, quad = K.assemble(X, Q, self.Kbar, self.wrap, 1.0 / self.lvor, self.stiff, self.ell, self.k_s,
+                                   self.k_n, self.free_index, dz, pattern[1], self._cols, data, self._grad,
+                                   self._jt, self._en, True)
+            if nnz != pattern[0]:  # pragma: no cover - the free set changed without resetting the pattern
+                raise RuntimeError(f"Hessian pattern of {pattern[0]} entries used for {nnz}")
+            J = self._csc(data)
         U_contact = 0.0
         if self.contact is not None:
             terms = self._contact_terms(X, Q, dz)
@@ -338,7 +349,11 @@ class DiscreteRingProblem:
             U_contact, coo, quad_c = terms
             quad += quad_c
             if coo is not None:
+                order = getattr(J, "band_order", None)
                 J = J + scipy.sparse.csc_matrix(coo, shape=J.shape)
+                if order is not None:  # the banded LU checks whether contact keeps it narrow
+                    J.band_order = order
+                J.band_symmetric = True  # the contact energy's Hessian is symmetric too
         g = self._grad
         residual = g[self.free_dofs].copy()
         npts = len(self.loading_edges)
@@ -514,7 +529,18 @@ class DiscreteRingProblem:
                              gaps, stacking, closest)
 
     def _to_csc(self, nnz: int):
-        """CSC Hessian from the COO triplets; the (constant) pattern is analysed once."""
+        """CSC Hessian from the COO triplets; the (constant) pattern is analysed once.
+
+        In the natural numbering (free DOFs increasing) the matrix carries a
+        ``band_order`` attribute when the wrap-around couples free unknowns: the unknowns
+        with their blocks in the order ``0, N-1, 1, N-2, ...``
+        (:func:`ringfold.banded.folded_order`), in which the Hessian is banded despite the
+        wrap-around, for the engine's banded LU. Without it the matrix is banded as
+        numbered (edge 0 is a loading edge and node 0 is pinned, so the block that closes
+        the ring is prescribed), as is a renumbering for contact (:meth:`reorder`).
+        ``band_width`` is the band's ``(kl, ku)`` and ``band_symmetric`` says it is a
+        Hessian (the banded solver may use Cholesky where it is positive definite).
+        """
         n = self.size
         if getattr(self, "_pattern", None) is None or self._pattern[0] != nnz:
             key = self._cols[:nnz] * n + self._rows[:nnz]
@@ -522,14 +548,42 @@ class DiscreteRingProblem:
             indices = (uniq % n).astype(np.int32)
             counts = np.bincount(uniq // n, minlength=n)
             indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-            self._pattern = (nnz, inverse, indices, indptr, len(uniq))
-        _, inverse, indices, indptr, m = self._pattern
-        data = np.bincount(inverse, weights=self._vals[:nnz], minlength=m)
-        return scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+            band_order = None
+            if np.all(np.diff(self.free_dofs) > 0):  # natural numbering
+                rank = np.empty(self.N, dtype=np.int64)
+                rank[folded_order(self.N)] = np.arange(self.N)
+                position_key = rank[self.free_dofs // K.BLOCK] * K.BLOCK + self.free_dofs % K.BLOCK
+                folded = np.argsort(position_key, kind="stable")
+                position = np.empty(n, dtype=np.int64)
+                position[folded] = np.arange(n)
+                # the natural numbering is banded itself when the wrap-around block is prescribed
+                width = bandwidth(indptr, indices, position)
+                natural = bandwidth(indptr, indices, np.arange(n))
+                band_order, width = (folded, width) if max(width) < max(natural) else (None, natural)
+            else:
+                width = bandwidth(indptr, indices, np.arange(n))
+            self._pattern = (nnz, inverse.astype(np.int64), indices, indptr, len(uniq), band_order, width)
+        _, inverse, indices, indptr, m, band_order, width = self._pattern
+        return self._csc(K.sum_into_pattern(inverse, self._vals, nnz, m))
+
+    def _csc(self, data: np.ndarray):
+        """The CSC Hessian with the values ``data`` of the analysed pattern (see :meth:`_to_csc`)."""
+        n = self.size
+        _, _, indices, indptr, _, band_order, width = self._pattern
+        J = scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+        if band_order is not None:
+            J.band_order = band_order
+        J.band_width = width
+        J.band_symmetric = True  # a Hessian (symmetric to round-off: assembled from symmetric blocks)
+        return J
 
     def loading_moments(self, u: np.ndarray, theta: float) -> np.ndarray:
         """``M_bar_L`` of every loading point (half the couple applied there)."""
         self.evaluate(u, theta)
+        return self.last_loading_moments(theta)
+
+    def last_loading_moments(self, theta: float) -> np.ndarray:
+        """``M_bar_L`` of every loading point from the last evaluation (at ``theta``)."""
         _, dz, _ = self.prescribed(theta)
         out = []
         for e in self.loading_edges:

@@ -1,0 +1,220 @@
+"""LU of a sparse matrix whose rows and columns, renumbered, form a narrow band (physics-free).
+
+Contract: :meth:`BandedLU.factor` takes a scipy CSC matrix ``J`` (``n x n``), optionally
+a symmetric renumbering ``order`` (position ``i`` of the band holds unknown
+``order[i]``) and a diagonal shift, and returns the banded LU with partial pivoting of
+``P (J - shift I) P^T`` (LAPACK's ``dgbtrf``; Cholesky, ``dpbtrf``, for a matrix declared
+symmetric where it is positive definite), or ``None`` when the renumbered matrix is wider
+than :data:`BAND_LIMIT` on either side of the diagonal (the caller then uses a general
+sparse LU). :meth:`BandedLU.solve` solves with ``J - shift I`` in the original
+numbering; :attr:`BandedLU.det_sign` is the sign of its determinant (a symmetric
+renumbering does not change it).
+
+Why: the unknowns of a closed ring numbered along the ring give a banded Jacobian except
+for the wrap-around that closes it; numbered ``0, N-1, 1, N-2, ...`` (:func:`folded_order`)
+the same matrix is banded without exception, at about twice the bandwidth. A banded LU
+of that matrix does the arithmetic a sparse LU would, without its bookkeeping, at a cost
+linear in ``n``. (A numba transcription of ``dgbtf2``/``dgbtrs`` measured the same speed
+at bandwidths of ten to twenty, so LAPACK's own routines are used.)
+
+The module imports no ``scipy.sparse``; it reads the CSC arrays directly.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order"]
+
+#: Widest band (sub- or super-diagonals) factored here; a banded LU costs
+#: ``~2 n kl (kl + ku)`` flops, which beyond this loses to a sparse LU that skips the
+#: zeros inside the band.
+BAND_LIMIT = 48
+
+#: Widest band of a matrix declared symmetric for which a banded Cholesky
+#: factorization (``~n kd^2`` flops) is still tried beyond :data:`BAND_LIMIT`; if the
+#: matrix is not positive definite the caller gets ``None`` (a sparse LU) rather than a
+#: wide banded LU. Measured on the contact Hessians of the folding hexagon (bands of
+#: 50-70 after renumbering): 0.8 ms against 3-10 ms for SuperLU at 1669 unknowns.
+CHOLESKY_LIMIT = 96
+
+
+def folded_order(blocks: int, block: int = 1) -> np.ndarray:
+    """The numbering ``0, N-1, 1, N-2, ...`` of ``N = blocks`` ring blocks of ``block``
+    unknowns each, as a permutation of ``blocks * block`` unknowns (position -> unknown).
+
+    Neighbours along the ring (including ``N-1`` and ``0``) end up at most two blocks
+    apart, so a matrix coupling only neighbouring blocks becomes banded.
+    """
+    k = np.arange(blocks)
+    order = np.empty(blocks, dtype=np.int64)
+    order[0::2] = k[: (blocks + 1) // 2]
+    order[1::2] = blocks - 1 - k[: blocks // 2]
+    return (block * order[:, None] + np.arange(block)).ravel()
+
+
+def bandwidth(indptr: np.ndarray, indices: np.ndarray, position: np.ndarray) -> tuple[int, int]:
+    """``(kl, ku)``, sub- and super-diagonals, of the CSC pattern ``(indptr, indices)``
+    with row and column ``i`` moved to ``position[i]``."""
+    kl, ku = _bandwidth(np.asarray(indptr), np.asarray(indices), np.asarray(position, dtype=np.int64))
+    return int(kl), int(ku)
+
+
+@numba.njit(cache=True)
+def _bandwidth(indptr, indices, position):
+    """``(kl, ku)`` of the matrix with row/column ``i`` moved to ``position[i]``."""
+    n = indptr.shape[0] - 1
+    kl = 0
+    ku = 0
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            d = position[indices[k]] - pj
+            if d > kl:
+                kl = d
+            elif -d > ku:
+                ku = -d
+    return kl, ku
+
+
+@numba.njit(cache=True)
+def _fill_band(indptr, indices, data, position, kl, ku, shift, ab):
+    """LAPACK band storage (``ab[kl + ku + i - j, j] = A[i, j]``) of the renumbered
+    ``A - shift I``; duplicates are summed. Rows ``kl`` on are zeroed first (``dgbtrf``
+    needs none of the first ``kl`` rows, its room for the fill of row interchanges)."""
+    n = indptr.shape[0] - 1
+    ab[kl:, :] = 0.0
+    diag = kl + ku
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            ab[diag + position[indices[k]] - pj, pj] += data[k]
+        ab[diag, pj] -= shift
+
+
+@numba.njit(cache=True)
+def _fill_lower_band(indptr, indices, data, position, kd, shift, ab):
+    """LAPACK symmetric band storage, lower (``ab[i - j, j] = A[i, j]`` for ``j <= i <=
+    j + kd``), of the renumbered ``A - shift I`` from the entries on and below its
+    diagonal; duplicates are summed, the rest is zero."""
+    n = indptr.shape[0] - 1
+    ab[:, :] = 0.0
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            d = position[indices[k]] - pj
+            if d >= 0:
+                ab[d, pj] += data[k]
+        ab[0, pj] -= shift
+
+
+@numba.njit(cache=True)
+def _det_sign(lu, kl, ku, piv):
+    n = lu.shape[1]
+    sign = 1
+    for i in range(n):
+        u = lu[kl + ku, i]
+        if u < 0.0:
+            sign = -sign
+        elif u == 0.0:
+            return 0
+        if piv[i] != i:
+            sign = -sign
+    return sign
+
+
+class BandedLU:
+    """Banded LU (or Cholesky) factors of a renumbered sparse matrix (see the module docstring).
+
+    ``cholesky`` is true when the factors are Cholesky's (:meth:`factor` with
+    ``symmetric=True`` on a positive definite matrix; its determinant is then positive).
+    """
+
+    __slots__ = ("lu", "piv", "kl", "ku", "order", "n", "cholesky")
+
+    def __init__(self, lu, piv, kl, ku, order, cholesky=False):
+        self.lu, self.piv, self.kl, self.ku, self.order = lu, piv, kl, ku, order
+        self.n = lu.shape[1]
+        self.cholesky = cholesky
+
+    @classmethod
+    def factor(cls, J, order: np.ndarray | None = None, shift: float = 0.0,
+               limit: int | None = None, width: tuple[int, int] | None = None,
+               symmetric: bool = False) -> "BandedLU | None":
+        """Factor ``J - shift I`` (``J`` CSC, square); ``None`` if wider than ``limit``
+        (default :data:`BAND_LIMIT`, read at the call: a negative value turns the banded
+        path off, which the benchmarks use for the sparse-LU baseline). ``width``: the
+        ``(kl, ku)`` of the renumbered pattern when the caller knows it (a problem whose
+        pattern is fixed); otherwise it is measured.
+
+        ``symmetric=True`` declares ``J`` symmetric (the caller's promise: only the
+        entries on and below the diagonal are read for Cholesky): a banded Cholesky
+        factorization (LAPACK ``dpbtrf``, a quarter of the LU's work) is tried first and
+        kept if the matrix is positive definite, else the LU is computed; up to
+        :data:`CHOLESKY_LIMIT` for the Cholesky attempt alone (``None`` if it fails).
+
+        Raises ``RuntimeError`` if the matrix is exactly singular (a zero pivot of the
+        LU), like scipy's sparse LU.
+        """
+        from scipy.linalg import lapack
+
+        n = J.shape[0]
+        limit = BAND_LIMIT if limit is None else limit
+        if limit < 0:
+            return None
+        if order is None:
+            position = np.arange(n, dtype=np.int64)
+        else:
+            order = np.asarray(order, dtype=np.int64)
+            position = np.empty(n, dtype=np.int64)
+            position[order] = np.arange(n, dtype=np.int64)
+        indptr = np.asarray(J.indptr)
+        indices = np.asarray(J.indices)
+        kl, ku = _bandwidth(indptr, indices, position) if width is None else width
+        wide = kl > limit or ku > limit
+        if wide and not (symmetric and kl == ku and kl <= CHOLESKY_LIMIT and limit >= 0):
+            return None
+        data = np.asarray(J.data, dtype=float)
+        if symmetric and kl == ku:
+            ab = np.empty((kl + 1, n), order="F")
+            _fill_lower_band(indptr, indices, data, position, kl, float(shift), ab)
+            c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
+            if info == 0:
+                return cls(c, None, kl, ku, order, cholesky=True)
+            if wide:  # not positive definite: a sparse LU beats a wide banded one
+                return None
+        ab = np.empty((2 * kl + ku + 1, n), order="F")
+        _fill_band(indptr, indices, data, position, kl, ku, float(shift), ab)
+        lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
+        if info < 0:  # pragma: no cover - a wrong argument, not a property of the matrix
+            raise ValueError(f"dgbtrf: illegal argument {-info}")
+        if info > 0:
+            raise RuntimeError("Factor is exactly singular")
+        return cls(lu, piv, kl, ku, order)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``(J - shift I)^{-1} b`` for ``b`` of shape ``(n,)`` or ``(n, k)``."""
+        from scipy.linalg import lapack
+
+        b = np.asarray(b, dtype=float)
+        rhs = b if self.order is None else b[self.order]
+        if self.cholesky:
+            x, info = lapack.dpbtrs(self.lu, rhs, lower=1)
+        else:
+            x, info = lapack.dgbtrs(self.lu, self.kl, self.ku, rhs, self.piv)
+        if info != 0:  # pragma: no cover
+            raise ValueError(f"banded solve: illegal argument {-info}")
+        if self.order is None:
+            return x
+        out = np.empty_like(x)
+        out[self.order] = x
+        return out
+
+    @property
+    def det_sign(self) -> int:
+        """Sign of ``det(J - shift I)`` (+1 for Cholesky factors; 0 never occurs: a zero
+        pivot raises in :meth:`factor`)."""
+        if self.cholesky:
+            return 1
+        return int(_det_sign(self.lu, self.kl, self.ku, self.piv))
