@@ -628,10 +628,17 @@ def tangent_and_det_sign(evaluation: Evaluation, previous: tuple[np.ndarray, flo
 _STAGNATION = 1e-5
 
 
-def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, step_tolerance=0.0) -> _NewtonOutcome:
-    """Newton corrector; ``border = (t_x, t_lam, x_p, lam_p)`` adds the arclength equation."""
+def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, step_tolerance=0.0,
+             patient: bool = False) -> _NewtonOutcome:
+    """Newton corrector; ``border = (t_x, t_lam, x_p, lam_p)`` adds the arclength equation.
+
+    A residual that more than doubles after the second iterate means divergence; ``patient``
+    waits until it also exceeds the first residual (stiff problems, whose max-norm residual
+    can jump while Newton's updates still shrink, as the full ring's at fixed parameter).
+    """
     x = np.array(x, dtype=float)
     previous = math.inf
+    first = math.inf
     last_step = math.inf
     step_before = math.inf
     for it in range(max_iterations + 1):
@@ -653,7 +660,9 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, s
         if it == max_iterations:
             return _NewtonOutcome(x, lam, ev, it, rn_all, False,
                                   f"no convergence in {max_iterations} Newton iterations (max |R| = {rn_all:.2e})")
-        if it >= 2 and rn_all > 2.0 * previous and rn_all > 1e3 * tolerance:
+        if it == 0:
+            first = rn_all
+        if it >= 2 and rn_all > 2.0 * previous and rn_all > 1e3 * tolerance and not (patient and rn_all < first):
             if last_step <= 1e3 * step_tolerance:
                 # the residual only fluctuates on its round-off floor after tiny updates
                 return _NewtonOutcome(x, lam, ev, it, rn_all, True, "")
@@ -719,6 +728,26 @@ def _tangent_and_det_sign(ev: Evaluation, previous: tuple[np.ndarray, float] | N
     if previous is None and tl < 0.0:
         tx, tl = -tx, -tl
     return (tx, tl), sign
+
+
+def _land_in_substeps(problem: ContinuationProblem, x: np.ndarray, lam: float, lam_end: float, tangent,
+                      settings: ContinuationSettings, counter) -> _NewtonOutcome | None:
+    """Reach ``lam_end`` from the accepted point ``(x, lam)`` by Newton at fixed parameter in
+    substeps (4, then 16), each started from the tangent's prediction: where Newton's basin
+    at fixed parameter is narrow (a soft mode), a short stride lands in it. ``None`` if not."""
+    dx_dlam = np.asarray(tangent[0]) / float(tangent[1])
+    for pieces in (4, 16):
+        xk, lk, out = x, lam, None
+        for k in range(1, pieces + 1):
+            target = lam + (lam_end - lam) * k / pieces
+            out = _correct(problem, xk + (target - lk) * dx_dlam, target, None, settings.tolerance,
+                           2 * settings.max_iterations, counter, settings.step_tolerance, patient=True)
+            if not out.converged:
+                break
+            xk, lk = out.x, target
+        if out is not None and out.converged:
+            return out
+    return None
 
 
 def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, lam_end: float,
@@ -863,10 +892,12 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             f = (lam_end - lam) / (out.lam - lam)
             guess = x + f * (out.x - x)
             end = _correct(problem, guess, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter,
-                           settings.step_tolerance)
+                           settings.step_tolerance, patient=True)
             if not end.converged:  # retry from the last accepted point itself
                 end = _correct(problem, x, lam_end, None, settings.tolerance, 2 * settings.max_iterations, counter,
-                               settings.step_tolerance)
+                               settings.step_tolerance, patient=True)
+            if not end.converged and abs(tangent[1]) > 0.0:
+                end = _land_in_substeps(problem, x, lam, lam_end, tangent, settings, counter) or end
             if not end.converged:
                 return finish(Status.STEP_TOO_SMALL, f"final solve at {parameter_name} = {lam_end} failed: {end.reason}")
             end_tangent, end_det, _ = tangent_at(end.evaluation, tangent)
