@@ -8,7 +8,8 @@ What is executed:
   example above it made).
 - ``ringfold ...`` command lines: of the README's ``bash`` blocks and inline code spans,
   and of the pages' ``console`` (``$ ringfold ...``; output lines shown under a command
-  must appear in what it prints) and ``bash`` blocks. They run in-process through
+  must appear in what it prints, one ending in ``...`` as the start of a printed line) and
+  ``bash`` blocks. They run in-process through
   click's test runner, in a temporary working directory per page, after the page's
   captioned file blocks (``:caption: stadium.json``) are written there; the README's
   JSON ring and TOML study are written as the files its commands name.
@@ -128,8 +129,11 @@ def check_command(command: Command, *, page: str) -> str:
     output = run_command(command)
     printed = {" ".join(line.split()) for line in output.splitlines()}
     for line in command.expected_output:
-        assert " ".join(line.split()) in printed, (f"{command.source}:{command.line}: `{command.text}` no longer "
-                                                   f"prints the documented line\n  {line}\nit printed:\n{output}")
+        wanted = " ".join(line.split())
+        # a documented line ending in "..." stands for every printed line that begins with it
+        found = (any(p.startswith(wanted[:-3]) for p in printed) if wanted.endswith("...") else wanted in printed)
+        assert found, (f"{command.source}:{command.line}: `{command.text}` no longer "
+                       f"prints the documented line\n  {line}\nit printed:\n{output}")
     return "run"
 
 
