@@ -57,6 +57,10 @@ except ImportError:  # not installed: use the source tree
 from ringfold.sweep import Design, GridSpace, SweepSettings, evaluate_design, run_sweep  # noqa: E402
 
 
+#: Rod designs per second on the default 2-worker cluster that issue 14 asks for.
+TARGET_RATE = 100.0
+
+
 def _load() -> str:
     try:
         return " ".join(f"{v:.2f}" for v in os.getloadavg())
@@ -161,8 +165,9 @@ def main() -> None:
               f"{2000 / cpu_d:.1f} designs/s, 1 free core {1000 / cpu_s:.1f} designs/s")
     target = report["results"]["rod"]["local_cluster_2"]["best"]
     free = 2000 / report["results"]["rod"]["cpu_ms_per_design"]["workers"]
-    print(f"target >= 20 rod designs/s on 2 cores: {'met' if target >= 20 else 'not met'} as measured "
-          f"(best {target:.1f}); {'met' if free >= 20 else 'not met'} on two free cores ({free:.1f}, from CPU time)")
+    print(f"target >= {TARGET_RATE:g} rod designs/s on 2 cores: {'met' if target >= TARGET_RATE else 'not met'} as "
+          f"measured (best {target:.1f}); {'met' if free >= TARGET_RATE else 'not met'} on two free cores "
+          f"({free:.1f}, from CPU time)")
     if args.json:
         args.json.write_text(json.dumps(report, indent=2))
 
