@@ -585,9 +585,9 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
 
 
 def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,
-           step_tolerance: float = 1e-11, max_iterations: int = 20) -> _NewtonOutcome:
-    """Newton's method on ``R(x, lam) = 0`` at fixed ``lam``."""
-    return _correct(problem, x, lam, None, tolerance, max_iterations, step_tolerance=step_tolerance)
+           step_tolerance: float = 1e-11, max_iterations: int = 20, patient: bool = False) -> _NewtonOutcome:
+    """Newton's method on ``R(x, lam) = 0`` at fixed ``lam`` (``patient``: see the corrector)."""
+    return _correct(problem, x, lam, None, tolerance, max_iterations, step_tolerance=step_tolerance, patient=patient)
 
 
 def correct(problem: ContinuationProblem, x: np.ndarray, lam: float,

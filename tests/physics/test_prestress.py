@@ -89,3 +89,22 @@ def test_the_rod_model_takes_in_plane_prestress_only():
         fold(PolygonRing(6, -1.0, side_rest=(-1.0, 0.5, 0.0)))
     with pytest.raises(ModelNotApplicable, match="finite-element model does not take"):
         fold(_straight_strip_circle(), model=Model.FE)
+
+
+def test_sides_resting_out_of_plane_deploy_in_3d_and_change_the_fold_smoothly():
+    """Hexagon sides with a small out-of-plane natural curvature eps: the full ring finds the
+    deployed equilibrium (3D, stressed) by moving the rest curvatures from the flat ring's,
+    its height and energy grow like eps and eps^2, and the fold's peak moment moves
+    continuously from the flat ring's (linearly: the loading's sense tells up from down)."""
+    def run(eps):
+        ring = PolygonRing(6, -1.0) if eps == 0 else PolygonRing(6, -1.0, side_rest=(-1.0, eps, 0.0))
+        result = fold(ring, model=Model.DER, options=DEROptions(nodes=120))
+        assert result.status.ok, result.message
+        p = result.path
+        return p.moment_bar.max(), p.energy_bar[0], np.ptp(result.points[0][:, 0]) / ring.R0
+
+    (m0, u0, z0), (m1, u1, z1), (m2, u2, z2) = run(0.0), run(0.05), run(0.1)
+    assert z0 == 0.0 and u0 < 1e-20
+    assert z1 > 0.01 and z2 / z1 == pytest.approx(2.0, rel=0.02)
+    assert u2 / u1 == pytest.approx(4.0, rel=0.03)
+    assert 0 < abs(m1 - m0) < 0.05 * m0 and (m2 - m0) / (m1 - m0) == pytest.approx(2.0, rel=0.05)

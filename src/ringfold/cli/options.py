@@ -65,8 +65,9 @@ def ring_family_options(f):
         click.option("--eight", is_flag=True, help="The 8-shaped ring that folds into one straight-line loop."),
         click.option("--side-rest", type=str, default=None, metavar="C1,C2,C3",
                      help="Natural curvatures of the polygon's sides in 1/R0: in-plane, out-of-plane, twist "
-                          "(default: c,0,0, the stress-free flat ring). A rest shape the models do not fold yet; "
-                          "ringfold template makes it."),
+                          "(default: c,0,0, the stress-free flat ring). The full-ring model folds it from its "
+                          "deployed equilibrium; the rod model takes in-plane prestress only; ringfold template "
+                          "--format bends makes the strip."),
     ])
     return ring_section_material_options(f)
 

@@ -140,6 +140,42 @@ def stretch_stiffness_bar(ring: Ring, section: Section, material: Material, stif
     return EA * ring.R0**2 / stiffness.GJ
 
 
+#: Steps of the rest-curvature homotopy that finds a prestressed or 3D ring's deployed state
+#: (first try; halved where Newton fails, down to 1/1024 of the way).
+DEPLOY_STEPS = 8
+
+
+def deployed_state(problem: DiscreteRingProblem, guess: np.ndarray, settings: ContinuationSettings) -> np.ndarray:
+    """The deployed equilibrium (``theta = 0``) of a ring whose rest shape is not its flat, closed one.
+
+    The flat, closed ring is the equilibrium of rest curvatures equal to its own; the rest
+    curvatures are moved from those to the ring's (``Kbar = Kbar_flat + mu (Kbar_rest -
+    Kbar_flat)``, ``mu`` from 0 to 1) and Newton follows the equilibrium, from the last
+    one, in steps that halve where it fails. Returns the unknowns; if the homotopy stalls,
+    the last equilibrium reached and the fold's own start solve will say why it fails.
+    """
+    from ..continuation import newton
+    from . import _kernels as K
+
+    rest = problem.Kbar
+    flat = K.vertex_curvatures(problem.Qbar, problem.wrap)
+    mu, step, u = 0.0, 1.0 / DEPLOY_STEPS, guess
+    try:
+        while mu < 1.0 and step >= 1.0 / 1024:
+            target = min(1.0, mu + step)
+            problem.Kbar = flat + target * (rest - flat)
+            out = newton(problem, u, 0.0, tolerance=settings.tolerance, step_tolerance=settings.step_tolerance,
+                         max_iterations=2 * settings.max_iterations, patient=True)
+            if out.converged:
+                mu, u = target, out.x
+                step = min(2.0 * step, 1.0 / DEPLOY_STEPS)
+            else:
+                step *= 0.5
+    finally:
+        problem.Kbar = rest
+    return u
+
+
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: DEROptions,
           continuation: ContinuationSettings | None, progress: Callable[[float], None] | None = None) -> FoldResult:
     """Fold ``ring`` with the full-ring discrete rod; see :func:`ringfold.fold`."""
@@ -150,6 +186,8 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     guess = problem.deployed_guess()
     problem.evaluate(guess, 0.0)  # loads the compiled kernels before the clock starts
     start = time.perf_counter()
+    if not ring.stress_free:
+        guess = deployed_state(problem, guess, settings)
     if problem.contact is None:
         branch = continue_branch(problem, guess, 0.0, loading.theta_end, settings, progress, parameter_name="theta")
         renumberings = 0
