@@ -25,7 +25,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order"]
+__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order", "load_kernels"]
 
 #: Widest band (sub- or super-diagonals) factored here; a banded LU costs
 #: ``~2 n kl (kl + ku)`` flops, which beyond this loses to a sparse LU that skips the
@@ -218,3 +218,17 @@ class BandedLU:
         if self.cholesky:
             return 1
         return int(_det_sign(self.lu, self.kl, self.ku, self.piv))
+
+
+def load_kernels() -> None:
+    """Run every compiled kernel of this module once on a small matrix (the Cholesky path of a
+    positive definite one, the LU path and its determinant sign of an indefinite one), so that
+    numba loads or compiles them before a caller's clock starts."""
+    import scipy.sparse
+
+    for diagonal in (4.0, -4.0):  # -4: indefinite once shifted below, so the LU path runs
+        J = scipy.sparse.diags([np.ones(3), np.full(4, diagonal), np.ones(3)], [-1, 0, 1], format="csc")
+        for symmetric in (True, False):
+            lu = BandedLU.factor(J, shift=-1.0 if diagonal > 0 else 1.0, limit=4, symmetric=symmetric)
+            lu.solve(np.ones(4))
+            lu.det_sign  # noqa: B018

@@ -530,6 +530,34 @@ def _chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
     return rn, dmax
 
 
+def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0) -> None:
+    """Run the engine's compiled kernels once on a problem's evaluation at ``(x, lam)`` (dense:
+    tangent, LU, chord update; sparse: the factorisation and its determinant sign), so that
+    numba loads (or, on a first run, compiles) them before a caller's clock starts; nothing
+    is kept."""
+    if _is_sparse(evaluation.jac_x):
+        from .banded import load_kernels as load_banded
+
+        load_banded()
+X
+        lu = _SparseLU(evaluation.jac_x)
+        lu.solve(np.asarray(evaluation.residual, dtype=float))
+        lu.det_sign  # noqa: B018  (its parity kernel)
+        return
+    got = _dense_tangent(evaluation, None)
+    if got is None:
+        return
+    (tx, tl), _, lu = got
+    x = np.ascontiguousarray(x, dtype=float)
+    n = x.shape[0]
+    t = np.append(tx, tl)
+    u = t.copy()
+    u[:n] -= lu.bx
+    u[n] -= lu.bl
+    _chord_update(lu.lu, lu.piv, t, u, x, float(lam), x, float(lam), np.ascontiguousarray(evaluation.residual),
+                  np.empty(n + 1))
+
+
 def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray, float], lu: _DenseBorderedLU,
                    tolerance: float, max_iterations: int, step_tolerance: float, counters: list[int]):
     """Chord Newton for the corrector from the predicted point ``(xp, lp)``.

@@ -20,8 +20,8 @@ __all__ = ["COMPILE_SECONDS", "KERNEL_MODULES", "compile_notice", "uncompiled_mo
 
 #: The kernel modules each model runs (the full ring's contact kernels only with contact on).
 KERNEL_MODULES: dict[Model, tuple[str, ...]] = {
-    Model.ROD: ("ringfold.rod._kernels",),
-    Model.DER: ("ringfold.der._kernels", "ringfold.continuation"),
+    Model.ROD: ("ringfold.rod._kernels", "ringfold.continuation"),
+    Model.DER: ("ringfold.der._kernels", "ringfold.banded"),
     Model.FE: (),
 }
 CONTACT_MODULES: tuple[str, ...] = ("ringfold.der.contact",)
@@ -32,7 +32,8 @@ COMPILE_SECONDS: dict[str, float] = {
     "ringfold.rod._kernels": 10.0,
     "ringfold.der._kernels": 5.0,
     "ringfold.der.contact": 20.0,
-    "ringfold.continuation": 1.0,
+    "ringfold.continuation": 3.0,
+    "ringfold.banded": 2.0,
 }
 
 

@@ -52,6 +52,7 @@ from ..continuation import (
     SpecialPointKind,
     Status,
     continue_branch,
+    load_kernels,
 )
 from ..geometry import Ring
 from ..interpolation import hermite, hermite_stationary_points
@@ -145,6 +146,30 @@ def stretch_stiffness_bar(ring: Ring, section: Section, material: Material, stif
 DEPLOY_STEPS = 8
 
 
+def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray) -> None:
+    """Run the contact kernels once on a copy of the deployed ring with one edge moved onto
+    another (half the contact distance away), so that their loading or compiling happens
+    before the fold's clock starts; the problem is left as it was."""
+    c = problem.contact
+    z = problem.full_vector(guess, 0.0).reshape(problem.N, -1)
+    X = np.ascontiguousarray(z[:, :3])
+    Q = np.ascontiguousarray(z[:, 3:])
+    far = problem.N // 2
+    moved = X.copy()
+    offset = np.array([0.5 * c.geometry.largest, 0.0, 0.0])
+    moved[far] = X[0] + offset
+    moved[(far + 1) % problem.N] = X[1] + offset
+    pairs = np.array([[0, far]], dtype=np.int64)
+    factor = c.factors(pairs)
+    c.values(moved, Q, pairs, factor)
+    c.gaps(moved, Q, pairs, factor)
+    c.assemble(moved, Q, pairs, factor, problem.free_index, np.zeros_like(problem._grad), np.zeros_like(problem._grad),
+               np.zeros_like(problem._jt))
+    c.candidates(moved)
+    c.crosses(X, moved)
+    c.partners(moved, c.geometry.largest)
+
+
 def deployed_state(problem: DiscreteRingProblem, guess: np.ndarray, settings: ContinuationSettings) -> np.ndarray:
     """The deployed equilibrium (``theta = 0``) of a ring whose rest shape is not its flat, closed one.
 
@@ -184,7 +209,15 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options, section)
     settings = continuation or DEFAULT_CONTINUATION
     guess = problem.deployed_guess()
-    problem.evaluate(guess, 0.0)  # loads the compiled kernels before the clock starts
+    # load the compiled kernels before the clock starts: assembly (the second evaluation sums
+    # into the known pattern), the factorisation and, with stability, the eigenvalues
+    problem.evaluate(guess, 0.0)
+    first = problem.evaluate(guess, 0.0)
+    load_kernels(first, guess)
+    if options.stability:
+        lowest_eigenvalues(first.jac_x)
+    if problem.contact is not None:
+        _load_contact_kernels(problem, guess)
     start = time.perf_counter()
     if not ring.stress_free:
         guess = deployed_state(problem, guess, settings)

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..continuation import ContinuationSettings, continue_branch
+from ..continuation import ContinuationSettings, continue_branch, load_kernels
 from ..geometry import Ring
 from ..rotations import frames_from_quaternions
 from ..results import FoldResult, Loading, Model, result_from_branch
@@ -97,8 +97,8 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     problem = QuarterRodProblem(ring, stiffness.alpha, stiffness.beta, options)
     guess = problem.deployed_guess()
     # load the compiled kernels (on-disk JIT cache) before the clock starts
-    problem.evaluate(guess, 0.0)
-    problem.states_many(guess[None, :])
+    load_kernels(problem.evaluate(guess, 0.0), guess)
+    full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], ring.R0)
     problem.residual(guess, 0.0)
     start = time.perf_counter()
     branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
