@@ -539,7 +539,7 @@ def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0) -> Non
         from .banded import load_kernels as load_banded
 
         load_banded()
-X
+        _permutation_parity(np.arange(3, dtype=np.int32))  # SuperLU's determinant sign (int32 permutations)
         lu = _SparseLU(evaluation.jac_x)
         lu.solve(np.asarray(evaluation.residual, dtype=float))
         lu.det_sign  # noqa: B018  (its parity kernel)
