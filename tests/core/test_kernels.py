@@ -62,7 +62,7 @@ def test_the_first_fold_says_it_compiles_and_keeps_its_json_clean(tmp_path):
     import json
 
     summary = json.loads(first.stdout)
-    assert 0 < summary["wall_seconds"] < 2.0  # the fold's clock excludes the compile (seconds)
+    assert 0 < summary["wall_seconds"] < 0.5  # the fold's clock excludes the compile (seconds; a warm fold takes 0.02)
     second = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0, second.stderr
     assert "compil" not in second.stderr
