@@ -49,20 +49,25 @@ def test_every_model_kernel_module_has_a_compile_estimate():
 
 @pytest.mark.slow
 def test_the_first_fold_says_it_compiles_and_keeps_its_json_clean(tmp_path):
-    """With an empty kernel cache the command line announces the compile on stderr, reports its
-    duration apart from the fold time, and prints nothing but JSON on stdout; the next run, with
-    the cache filled, says nothing about compiling."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    command = [sys.executable, "-m", "ringfold.cli", "fold", "--polygon", "6", "--json", "--no-figures",
-               "--out", str(tmp_path / "out")]
-    first = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert first.returncode == 0, first.stderr
-    assert "compiling the numerical kernels, once" in first.stderr
-    assert "compiled the kernels in about" in first.stderr
+    """With an empty kernel cache the command line announces the compile on stderr and reports
+    its duration apart from the fold time; the next run, with the cache filled, says nothing
+    about compiling; with --json (like --quiet) nothing but JSON is printed, and the fold's own
+    clock excludes the compile."""
     import json
 
-    summary = json.loads(first.stdout)
+    def run(cache, *extra):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / cache)}
+        command = [sys.executable, "-m", "ringfold.cli", "fold", "--polygon", "6", "--no-figures",
+                   "--out", str(tmp_path / "out"), *extra]
+        done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        return done
+
+    first = run("cache")
+    assert "compiling the numerical kernels, once" in first.stderr
+    assert "compiled the kernels in about" in first.stderr
+    assert "compil" not in run("cache").stderr
+    quiet = run("other-cache", "--json")
+    assert "compil" not in quiet.stderr
+    summary = json.loads(quiet.stdout)
     assert 0 < summary["wall_seconds"] < 0.5  # the fold's clock excludes the compile (seconds; a warm fold takes 0.02)
-    second = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert second.returncode == 0, second.stderr
-    assert "compil" not in second.stderr

@@ -109,13 +109,13 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
                                              fold_inputs(ring, section, material, model))
     prepare_output_folder(out_dir)
     show_progress = not quiet and not as_json
-    compiling = announce_compile(model, contact=bool(contact), quiet=quiet)
+    compiling = announce_compile(model, contact=bool(contact), quiet=not show_progress)
     if show_progress:
         click.echo(f"folding {ring.description} ...", err=True)
     t0 = time.perf_counter()
     with FractionBar(show_progress) as bar:
         result = fold_ring(ring, section, material, model=model, options=options, progress=bar)
-    if compiling and not quiet:
+    if compiling and show_progress:
         overhead = time.perf_counter() - t0 - result.wall_seconds
         click.echo(f"compiled the kernels in about {overhead:.1f} s (not part of the fold time)", err=True)
     summary = summarize(result)
