@@ -30,12 +30,15 @@ CLI = [sys.executable, "-m", "ringfold.cli"]
 
 #: Six full-ring folds of a few seconds each: long enough to be interrupted.
 SLOW_STUDY = """name = "slow"
-nodes_per_layer = 120
+nodes_per_layer = 480
 models = ["der"]
 [[rings]]
 polygon = 6
-curvatures = [-1.8, -1.0, 0.0, 1.0, 2.0, 2.5]
+curvatures = [-1.8, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 2.5]
 """
+
+#: Folds in the slow study (its ten curvatures, one model).
+SLOW_JOBS = 10
 
 
 def _wait_for(predicate, seconds: float, proc: subprocess.Popen | None = None, what: str = "") -> None:
@@ -93,7 +96,7 @@ def test_killed_study_leaves_no_workers_and_resumes_without_loss(slow_spec, tmp_
     # resume: what was cached is used as it is, the rest is computed; nothing lost or duplicated
     run = run_study(load_study_spec(slow_spec), out, workers=2)
     tally("cli", "result")
-    assert run.count(JobSource.CACHE) == len(before) and run.count(JobSource.COMPUTED) == 6 - len(before)
+    assert run.count(JobSource.CACHE) == len(before) and run.count(JobSource.COMPUTED) == SLOW_JOBS - len(before)
     assert all(o.result.status.ok for o in run.outcomes)
     assert all((cache / name).read_bytes() == data for name, data in before.items())
     assert not list(cache.glob(".*.ringfold.tmp")), "a temporary file of the killed run was left"
@@ -105,7 +108,9 @@ def test_ctrl_c_stops_a_study_within_seconds_cleanly(slow_spec, tmp_path):
     proc = subprocess.Popen(_study_command(slow_spec, out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True, text=True)
     try:
-        _wait_for(lambda: any((out / "cache").glob("*.fold.npz")), 180, proc, "a first fold")
+        # both workers past their first fold: neither is still loading or compiling its kernels
+        # (a fresh clone compiles them, and a process inside the compiler answers no signal)
+        _wait_for(lambda: len(list((out / "cache").glob("*.fold.npz"))) >= 2, 240, proc, "two folds")
         workers = _children(proc)
         t0 = time.monotonic()
         os.killpg(proc.pid, signal.SIGINT)  # what the terminal does on Ctrl-C: the whole group
