@@ -264,20 +264,23 @@ class Ring:
         """Area enclosed by the deployed centreline in m^2 (exact for the arc chain)."""
         return abs(self._signed_area())
 
+    def _on_pieces(self, s):
+        """``s`` (m) taken modulo ``L_ring``, the piece each lies on, the arc length into it and its curvature."""
+        s = np.mod(np.atleast_1d(np.asarray(s, dtype=float)), self.length)
+        lengths = np.array([seg.length for seg in self.segments])
+        kappa = np.array([seg.curvature for seg in self.segments])
+        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        idx = np.minimum(np.searchsorted(starts, s, side="right") - 1, len(lengths) - 1)
+        return s, idx, s - starts[idx], kappa[idx]
+
     def positions(self, s) -> np.ndarray:
         """Deployed positions (m), shape (n, 3), at arc lengths ``s`` (m, modulo ``L_ring``).
 
         Exact on the arcs; multi-layer rings add their out-of-plane layer offset along
         ``E1`` (:meth:`out_of_plane`).
         """
-        s = np.mod(np.atleast_1d(np.asarray(s, dtype=float)), self.length)
+        s, idx, sl, k = self._on_pieces(s)
         joints, headings = self._joints
-        lengths = np.array([seg.length for seg in self.segments])
-        kappa = np.array([seg.curvature for seg in self.segments])
-        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
-        idx = np.minimum(np.searchsorted(starts, s, side="right") - 1, len(lengths) - 1)
-        sl = s - starts[idx]
-        k = kappa[idx]
         dphi = k * sl
         small = np.abs(dphi) < 1e-8
         safe_k = np.where(small, 1.0, k)
@@ -292,13 +295,8 @@ class Ring:
         Exact; in the ring's plane (layer offsets, which change along the ring only at the
         joints between layers, are not counted).
         """
-        s = np.mod(np.atleast_1d(np.asarray(s, dtype=float)), self.length)
-        _, headings = self._joints
-        lengths = np.array([seg.length for seg in self.segments])
-        kappa = np.array([seg.curvature for seg in self.segments])
-        starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
-        idx = np.minimum(np.searchsorted(starts, s, side="right") - 1, len(lengths) - 1)
-        phi = headings[idx] + kappa[idx] * (s - starts[idx])
+        _, idx, sl, k = self._on_pieces(s)
+        phi = self._joints[1][idx] + k * sl
         return np.stack([np.zeros_like(phi), np.cos(phi), np.sin(phi)], axis=1)
 
     def out_of_plane(self, s) -> np.ndarray:
