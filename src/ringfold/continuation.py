@@ -48,6 +48,7 @@ __all__ = [
     "SpecialPoint",
     "SpecialPointKind",
     "Status",
+    "chord_update",
     "continue_branch",
     "correct",
     "newton",
@@ -499,8 +500,9 @@ def _dense_tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None):
 
 
 @numba.njit(cache=True)
-def _chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
-    """One chord iterate in compiled code: the corrector residual's max norm at ``(x, lam)``
+def chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
+    """One chord iterate in compiled code (also the building block of a problem's own compiled
+    ``chord_correct``, see :func:`_chord_correct`): the corrector residual's max norm at ``(x, lam)``
     (``r = R(x, lam)`` given) and, written into ``step_out`` (``n + 1``), the update
     ``-(B + e_{n+1} u^T)^{-1} [r; g]`` (see :func:`_chord_correct`). Returns ``(max |[r; g]|, max |update|)``."""
     n = x.shape[0]
@@ -530,11 +532,11 @@ def _chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
     return rn, dmax
 
 
-def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0) -> None:
+def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0, problem=None) -> None:
     """Run the engine's compiled kernels once on a problem's evaluation at ``(x, lam)`` (dense:
-    tangent, LU, chord update; sparse: the factorisation and its determinant sign), so that
-    numba loads (or, on a first run, compiles) them before a caller's clock starts; nothing
-    is kept."""
+    tangent, LU, chord update, and ``problem.chord_correct`` if it has one; sparse: the
+    factorisation and its determinant sign), so that numba loads (or, on a first run,
+    compiles) them before a caller's clock starts; nothing is kept."""
     if _is_sparse(evaluation.jac_x):
         from .banded import load_kernels as load_banded
 
@@ -554,8 +556,10 @@ def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0) -> Non
     u = t.copy()
     u[:n] -= lu.bx
     u[n] -= lu.bl
-    _chord_update(lu.lu, lu.piv, t, u, x, float(lam), x, float(lam), np.ascontiguousarray(evaluation.residual),
-                  np.empty(n + 1))
+    chord_update(lu.lu, lu.piv, t, u, x, float(lam), x, float(lam), np.ascontiguousarray(evaluation.residual),
+                 np.empty(n + 1))
+    if callable(getattr(problem, "chord_correct", None)):
+        problem.chord_correct(x, float(lam), t, u, lu.lu, lu.piv, 1e-10, 1, 0.0)
 
 
 def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray, float], lu: _DenseBorderedLU,
@@ -572,6 +576,11 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
     rules are Newton's (``max |R| <= tolerance`` or an update below ``step_tolerance``).
     Returns ``None`` when the iteration does not contract by half per iterate (or is not
     finite) within ``max_iterations``: the caller then runs full Newton.
+
+    A problem that offers ``chord_correct(xp, lp, t, u, LU, piv, tolerance, max_iterations,
+    step_tolerance) -> (converged, x, lam, iterations, residual_calls)`` runs this loop in its
+    own compiled code (the same arithmetic with :func:`chord_update`, so the same iterates
+    bit for bit); otherwise it runs here, one ``problem.residual`` call per iterate.
     """
     tx, tl = tangent
     n = xp.shape[0]
@@ -581,28 +590,18 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
     u = t.copy()
     u[:n] -= lu.bx
     u[n] -= lu.bl
-    x = xp.copy()
-    lam = lp
-    step = np.empty(n + 1)
-    previous = math.inf
-    its = 0
-    for it in range(max_iterations + 1):
-        r = problem.residual(x, lam)
-        counters[1] += 1
-        rn, dmax = _chord_update(lu.lu, lu.piv, t, u, x, lam, xp, lp, r, step)
-        if not math.isfinite(rn):
+    compiled = getattr(problem, "chord_correct", None)
+    if callable(compiled):
+        converged, x, lam, its, calls = compiled(xp, lp, t, u, lu.lu, lu.piv, tolerance, max_iterations,
+                                                 step_tolerance)
+        counters[1] += calls
+        if not converged:
             return None
-        if rn <= tolerance:
-            its = it
-            break
-        if it == max_iterations or (it >= 1 and rn > 0.5 * previous) or not math.isfinite(dmax):
+    else:
+        got = _chord_iterate(problem, xp, lp, t, u, lu, tolerance, max_iterations, step_tolerance, counters)
+        if got is None:
             return None
-        previous = rn
-        x = x + step[:n]
-        lam = lam + float(step[n])
-        if it >= 1 and dmax <= step_tolerance:
-            its = it + 1
-            break
+        x, lam, its = got
     ev = problem.evaluate(x, lam)
     counters[0] += 1
     g = float(tx @ (x - xp)) + tl * (lam - lp)
@@ -610,6 +609,32 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
     if not math.isfinite(rn):
         return None
     return _NewtonOutcome(x, lam, ev, its, rn, True, "")
+
+
+def _chord_iterate(problem, xp, lp, t, u, lu: _DenseBorderedLU, tolerance, max_iterations, step_tolerance,
+                   counters):
+    """The chord iterates of :func:`_chord_correct` in Python: ``(x, lam, iterations)`` or ``None``."""
+    n = xp.shape[0]
+    x = xp.copy()
+    lam = lp
+    step = np.empty(n + 1)
+    previous = math.inf
+    for it in range(max_iterations + 1):
+        r = problem.residual(x, lam)
+        counters[1] += 1
+        rn, dmax = chord_update(lu.lu, lu.piv, t, u, x, lam, xp, lp, r, step)
+        if not math.isfinite(rn):
+            return None
+        if rn <= tolerance:
+            return x, lam, it
+        if it == max_iterations or (it >= 1 and rn > 0.5 * previous) or not math.isfinite(dmax):
+            return None
+        previous = rn
+        x = x + step[:n]
+        lam = lam + float(step[n])
+        if it >= 1 and dmax <= step_tolerance:
+            return x, lam, it + 1
+    return None
 
 
 def newton(problem: ContinuationProblem, x: np.ndarray, lam: float, *, tolerance: float = 1e-10,

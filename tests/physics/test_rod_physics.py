@@ -302,3 +302,16 @@ def test_chord_corrector_fold_agrees_with_the_original_algorithm(sides, c):
     assert a.loops == b.loops and a.state == b.state
     assert np.max(new.path.residual_norm) <= 1e-10
     assert abs(len(new.path) - len(old.path)) <= 5
+
+
+@pytest.mark.parametrize("sides, c", [(6, 0.0), (8, 2.0)])
+def test_compiled_chord_iterates_equal_the_engines_python_loop(sides, c, monkeypatch):
+    """The rod's compiled corrector runs the engine's chord arithmetic: the same path bit for bit."""
+    ring = PolygonRing(sides, c)
+    compiled = fold(ring)
+    monkeypatch.delattr(QuarterRodProblem, "chord_correct")
+    python_loop = fold(ring)
+    assert compiled.status.ok and len(compiled.path) == len(python_loop.path)
+    for name in ("theta", "moment_bar", "energy_bar", "residual_norm"):
+        assert np.array_equal(getattr(compiled.path, name), getattr(python_loop.path, name)), name
+    assert np.array_equal(compiled.model_data["unknowns"], python_loop.model_data["unknowns"])

@@ -21,8 +21,12 @@ quadratically to the discrete solution.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
+
+from ..continuation import chord_update
 
 NSTATE = 13  # unknowns per segment (u is not one)
 WIDTH = NSTATE + 1  # a stored state: the unknowns and u
@@ -328,6 +332,39 @@ def quarter_residual(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R):
             for i in range(4):
                 R[row] = y_end[IDX_Q0 + i] - qA[i]
                 row += 1
+
+
+@njit(cache=True, fastmath=False)
+def quarter_chord(xp, lp, t, u, LU, piv, lengths, k10s, nsteps, alpha, beta, bc_mode, tolerance, max_iterations,
+                  step_tolerance):
+    """The continuation engine's chord iterates (``ringfold.continuation._chord_correct``) on
+    :func:`quarter_residual`, in one compiled call: the same arithmetic in the same order, so
+    the same iterates bit for bit. Returns ``(converged, x, theta, iterations, residual calls)``.
+
+    numba's on-disk cache is stamped with this file only: after editing ``chord_update`` in
+    ``ringfold/continuation.py``, touch this file so that the cached copy is compiled again."""
+    n = xp.shape[0]
+    x = xp.copy()
+    lam = lp
+    r = np.empty(n)
+    step = np.empty(n + 1)
+    previous = math.inf
+    for it in range(max_iterations + 1):
+        quarter_residual(x, lam, lengths, k10s, nsteps, alpha, beta, bc_mode, r)
+        rn, dmax = chord_update(LU, piv, t, u, x, lam, xp, lp, r, step)
+        if not math.isfinite(rn):
+            return False, x, lam, it, it + 1
+        if rn <= tolerance:
+            return True, x, lam, it, it + 1
+        if it == max_iterations or (it >= 1 and rn > 0.5 * previous) or not math.isfinite(dmax):
+            return False, x, lam, it, it + 1
+        previous = rn
+        for i in range(n):
+            x[i] = x[i] + step[i]
+        lam = lam + step[n]
+        if it >= 1 and dmax <= step_tolerance:
+            return True, x, lam, it + 1, it + 1
+    return False, x, lam, max_iterations, max_iterations + 1
 
 
 @njit(cache=True, fastmath=False)

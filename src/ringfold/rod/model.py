@@ -86,6 +86,14 @@ class QuarterRodProblem:
         K.quarter_residual(X, float(theta), self.lengths, self.k10, self.nsteps, self.alpha, self.beta, self._bc, R)
         return R
 
+    def chord_correct(self, xp: np.ndarray, theta_p: float, t: np.ndarray, u: np.ndarray, LU: np.ndarray,
+                      piv: np.ndarray, tolerance: float, max_iterations: int, step_tolerance: float):
+        """The engine's chord corrector iterated on :meth:`residual` in compiled code (see
+        ``ringfold.continuation._chord_correct``): ``(converged, X, theta, iterations, residual calls)``."""
+        return K.quarter_chord(np.ascontiguousarray(xp, dtype=float), float(theta_p), t, u, LU, piv, self.lengths,
+                               self.k10, self.nsteps, self.alpha, self.beta, self._bc, float(tolerance),
+                               int(max_iterations), float(step_tolerance))
+
     # --- helpers ------------------------------------------------------------------
     def deployed_guess(self) -> np.ndarray:
         """Start values of every segment for the flat, closed ring (``theta = 0``; an equilibrium

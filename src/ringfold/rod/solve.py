@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..continuation import ContinuationSettings, continue_branch, load_kernels
+from ..continuation import ContinuationSettings, chord_update, continue_branch, load_kernels
 from ..geometry import Ring
 from ..loads import is_default_for
 from ..rotations import frames_from_quaternions
@@ -85,6 +85,20 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float, compiled: bool 
     return s * R0, pts * R0, frs, kap
 
 
+_LOADED: list[bool] = []  # [True] once this process has loaded every kernel
+
+
+def _kernels_loaded() -> bool:
+    """Whether this process has already loaded (or compiled) every kernel a rod fold runs."""
+    if not _LOADED:
+        # chord_update stands for the engine's dense kernels: load_kernels calls it after the LU's
+        kernels = (K.quarter_system, K.quarter_residual, K.quarter_chord, K.quarter_states_many,
+                   K.full_ring_images, chord_update)
+        if all(kernel.signatures for kernel in kernels):
+            _LOADED.append(True)
+    return bool(_LOADED)
+
+
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
           continuation: ContinuationSettings | None = None,
           progress: Callable[[float], None] | None = None) -> FoldResult:
@@ -100,10 +114,10 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     stiffness = Stiffness(section, material)
     problem = QuarterRodProblem(ring, stiffness.alpha, stiffness.beta, options)
     guess = problem.deployed_guess()
-    # load the compiled kernels (on-disk JIT cache) before the clock starts
-    load_kernels(problem.evaluate(guess, 0.0), guess)
-    full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], ring.R0)
-    problem.residual(guess, 0.0)
+    if not _kernels_loaded():  # load them (on-disk JIT cache) before the clock starts, once per process
+        load_kernels(problem.evaluate(guess, 0.0), guess, problem=problem)
+        full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], ring.R0)
+        problem.residual(guess, 0.0)
     start = time.perf_counter()
     branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
     states = problem.states_many(branch.x) if len(branch) else np.zeros((0, problem.node_count, K.WIDTH))
