@@ -19,6 +19,7 @@ import click
 from ..conventions import SizeConvention
 from ..limits import format_range
 from .build import CLI_NAMES, build_specs, given_options, require_applicable, usage_error
+from .figures import figure_process
 from .options import OUTPUT_FOLDER, pop_ring_values, ring_family_options
 from .output import (FractionBar, announce_compile, choose_output_folder, format_summary, passage_angles,
                      prepare_output_folder, write_fold_outputs)
@@ -75,11 +76,16 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
 
     Example: ringfold fold --polygon 6 --curvature -1.8
     """
+    with figure_process(not no_figures) as drawer:  # loads matplotlib while the command checks and folds
+        _fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation, contact, contact_width,
+              contact_force, load_texts, load_end, drawer, ring_options)
+
+
+def _fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation, contact, contact_width,
+          contact_force, load_texts, load_end, drawer, ring_options):
+    """The fold command: check the options, then :func:`_fold_and_report`."""
     ring, section, material = build_specs(pop_ring_values(ring_options), given_options())
     loading = _loading(load_texts, load_end)
-    from ..analysis import summarize
-    from ..fold import fold as fold_ring
-    from ..io import summary_to_json
     from ..results import Model
 
     model = Model(model)
@@ -115,12 +121,26 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
                              max_step_turning=base.max_step_turning / refine)
     require_applicable(ring, model, options, loading)
     _check_fold(ring, section, model, options)
-    from ..provenance import fold_inputs, result_provenance
+    from ..provenance import fold_inputs
     from ..specs import design_label
 
     out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-{model.value}",
                                              fold_inputs(ring, section, material, model))
     prepare_output_folder(out_dir)
+    _fold_and_report(ring, section, material, loading, model, options, out_dir, replaced, as_json, quiet, nodes,
+                     contact, not no_figures, drawer)
+
+
+def _fold_and_report(ring, section, material, loading, model, options, out_dir, replaced, as_json, quiet, nodes,
+                     contact, figures, drawer):
+    """The fold command after its checks: fold, print, write the outputs (``figures`` through ``drawer`` if
+    one started)."""
+    from ..analysis import summarize
+    from ..fold import fold as fold_ring
+    from ..io import summary_to_json
+    from ..provenance import result_provenance
+    from ..results import Model
+
     show_progress = not quiet and not as_json
     compiling = announce_compile(model, contact=bool(contact), quiet=not show_progress)
     if show_progress:
@@ -149,7 +169,8 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
         from ..loads import LoadCurves
 
         extra["load_curves"] = LoadCurves.from_result(result).to_dict()
-    files = write_fold_outputs(result, summary, out_dir, figures=not no_figures and len(result.path) > 0, **extra)
+    files = write_fold_outputs(result, summary, out_dir, figures=figures and len(result.path) > 0,
+                               figure_process=drawer, **extra)
     if as_json:
         click.echo(summary_to_json(summary, **extra))
     else:

@@ -297,11 +297,14 @@ def format_summary(summary, *, title: str = "ringfold", model_line: str | None =
     return "\n".join(lines)
 
 
-def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, **extra) -> dict[str, Path]:
+def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, figure_process=None,
+                       **extra) -> dict[str, Path]:
     """Write ``curves.csv``, ``summary.json`` (with ``extra`` keys) and the figures; ``{name: path}``.
 
     The summary carries the fold's provenance block (inputs, versions, time, command
-    line) unless ``extra`` brings its own.
+    line) unless ``extra`` brings its own. ``figure_process``: a started
+    :class:`~ringfold.cli.figures.FigureProcess` draws the figures (the same files; if it
+    fails they are drawn here).
     """
     from ..io import write_curves_csv, write_summary_json
     from ..provenance import result_provenance
@@ -311,9 +314,19 @@ def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, 
     files = {"curves.csv": write_curves_csv(result, out_dir / "curves.csv"),
              "summary.json": write_summary_json(summary, out_dir / "summary.json", **extra)}
     if figures:
-        from ..plotting import save_figures
+        drawn = None
+        if figure_process is not None:
+            from ..analysis import folded_shape
 
-        for path in save_figures(result, out_dir, processes=2).values():
+            try:  # the shape costs milliseconds here; the figure process would first import its KD-tree
+                drawn = figure_process.draw(result, out_dir, folded_shape(result))
+            except RuntimeError:
+                drawn = None
+        if drawn is None:
+            from ..plotting import save_figures
+
+            drawn = save_figures(result, out_dir, processes=2)
+        for path in drawn.values():
             files[path.name] = path
     return files
 

@@ -35,7 +35,7 @@ which no computing module imports.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -46,8 +46,8 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from .. import analysis
 from ..results import FoldResult
 from .style import (CENTRELINE_SUBDIVISIONS, DEPLOYED_COLOUR, E1_LABEL, E2_LABEL, E3_LABEL, ENERGY_LABEL,
-                    GUIDE_COLOUR, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, angle_axis,
-                    axes_or_new, closed_centreline, design_title, find_artists, format_value, frame_shapes,
+                    GUIDE_COLOUR, ISOMETRIC_AZIMUTH, ISOMETRIC_ELEVATION, LOADING_COLOUR, MOMENT_LABEL, THETA_LABEL,
+                    angle_axis, axes_or_new, closed_centreline, design_title, find_artists, format_value, frame_shapes,
                     new_figure, outline_centroid, path_curve, plane_outline, require_path, save_figure)
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -61,6 +61,7 @@ __all__ = [
     "plot_shapes",
     "plot_snapshots",
     "save_figures",
+    "warm_up",
 ]
 
 
@@ -184,7 +185,7 @@ def plot_energy(result: FoldResult, ax: Axes | None = None, label: str | None = 
 
 # --- shapes ----------------------------------------------------------------------------
 
-def plot_shapes(result: FoldResult, ax: Axes | None = None):
+def plot_shapes(result: FoldResult, ax: Axes | None = None, shape: analysis.FoldedShape | None = None):
     """Deployed and folded centrelines, each in its own plane, centred and framed.
 
     Both rings are drawn by :func:`~ringfold.plotting.style.plane_outline` (best-fit
@@ -202,6 +203,8 @@ def plot_shapes(result: FoldResult, ax: Axes | None = None):
         A stored fold.
     ax
         Axes to draw into; a new single-column figure when omitted.
+    shape
+        ``analysis.folded_shape(result)`` if the caller has it already (computed here otherwise).
 
     Returns
     -------
@@ -236,7 +239,7 @@ def plot_shapes(result: FoldResult, ax: Axes | None = None):
         where = np.array(where)
         ax.plot(where[:, 0], where[:, 1], ls="none", marker="x", ms=4.0, mew=0.9, color="k", zorder=4,
                 gid="touching", label=f"strands touch ({len(touching)})")
-    shape = analysis.folded_shape(result)
+    shape = shape if shape is not None else analysis.folded_shape(result)
     if shape.planarity > analysis.PLANAR_TOLERANCE:
         # no plane to count loops or measure a packing ratio in (as the summary says)
         ax.set_title(f"not flat (planarity {shape.planarity:.2f}): no loop count", fontsize="medium")
@@ -437,7 +440,8 @@ def plot_fold_report(result: FoldResult) -> Figure:
     return fig
 
 
-def save_figures(result: FoldResult, folder, *, processes: int = 1) -> dict[str, Path]:
+def save_figures(result: FoldResult, folder, *, processes: int = 1,
+                 shape: analysis.FoldedShape | None = None) -> dict[str, Path]:
     """Write the standard figures of a fold as PNG files.
 
     Parameters
@@ -452,6 +456,8 @@ def save_figures(result: FoldResult, folder, *, processes: int = 1) -> dict[str,
         cores. Only where forking is safe: a POSIX system and a process running no other
         thread (a command-line run, not a server or a Dask worker); otherwise, or if the
         copy fails, everything is drawn here. The files are the same either way.
+    shape
+        ``analysis.folded_shape(result)`` if the caller has it already (for the shapes figure).
 
     Returns
     -------
@@ -462,7 +468,8 @@ def save_figures(result: FoldResult, folder, *, processes: int = 1) -> dict[str,
     require_path(result)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    makers = {"moment": plot_moment, "energy": plot_energy, "shapes": plot_shapes, "snapshots": plot_snapshots}
+    makers = {"moment": plot_moment, "energy": plot_energy,
+              "shapes": lambda r: plot_shapes(r, shape=shape), "snapshots": plot_snapshots}
     paths = {name: folder / f"{name}.png" for name in makers}
     elsewhere = ("snapshots",) if processes > 1 and _can_fork() else ()
     child = _fork_drawing(result, {name: makers[name] for name in elsewhere}, paths) if elsewhere else None
@@ -477,6 +484,32 @@ def save_figures(result: FoldResult, folder, *, processes: int = 1) -> dict[str,
             for name in elsewhere:
                 save_figure(makers[name](result), paths[name])
     return paths
+
+
+def warm_up(stop: Callable[[], bool] = lambda: False) -> None:
+    """Draw a small 2D and 3D figure with mathtext into memory and throw it away.
+
+    matplotlib loads fonts, builds its text and 3D machinery and fills its caches on the
+    first figure a process draws (about 0.1 s per figure type on the reference machine);
+    a process that will draw later (the command line's figure process) can pay that while
+    it waits. ``stop()`` is asked first; if it says ``True`` nothing is drawn. Changes no
+    state that alters a later figure.
+    """
+    import io
+
+    if stop():
+        return
+
+    fig = new_figure((2.0, 1.5))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_xlabel(THETA_LABEL)
+    ax.set_ylabel(MOMENT_LABEL)
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    ax3.plot([0.0, 1.0], [0.0, 1.0], [0.0, 1.0])
+    ax3.set_title(r"$\theta = 0^\circ$")
+    fig.savefig(io.BytesIO(), format="png", dpi=40)
+    fig.clear()
 
 
 def _can_fork() -> bool:
