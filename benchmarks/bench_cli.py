@@ -7,8 +7,11 @@ Rows (each a fresh process, repeated; median and min printed):
 - ``ringfold fold --polygon 6 --json --no-figures`` with the kernel cache filled, against
   the floor of any numba program: a process that imports numpy and numba and calls one
   cached kernel;
-- ``ringfold fold --polygon 6`` with its four figures, against the same fold without them;
-- the first fold after installing: the same ``--json`` fold with ``NUMBA_CACHE_DIR``
+- ``ringfold fold --polygon 6`` with its four figures, against the same fold without them
+  and against the same command with the figures drawn in its own process after the fold
+  (the figure process, forked before the fold, switched off: how it ran before);
+- the first fold after installing: the same fold (without ``--json``, so that its
+  announcement reaches stderr) with ``NUMBA_CACHE_DIR``
   pointed at an empty folder (the kernels compile; one run per repeat, each with a new
   folder), and whether the command announced the compile.
 
@@ -42,6 +45,9 @@ def kernel(x):
     return 2.0 * x
 kernel(1.0)
 """
+#: ``python -m ringfold.cli`` with the fold command's figure process switched off.
+IN_PROCESS_FIGURES = ("import sys, ringfold.cli.figures as F; F.FigureProcess.start = classmethod(lambda cls: None); "
+                      "from ringfold.cli import main; sys.argv[0] = 'ringfold'; main()")
 
 
 def _timed(command: list[str], env: dict | None = None, cwd: str | None = None) -> tuple[float, subprocess.CompletedProcess]:
@@ -89,13 +95,19 @@ def main() -> None:
         rows["fold_json"] = _repeat(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out",
                                                 str(work / "json")], args.repeats)
         rows["numba_floor"] = _repeat([py, str(floor_script)], args.repeats)
-        rows["fold_figures"] = _repeat(ringfold + ["fold", "--polygon", "6", "--quiet", "--out",
-                                                   str(work / "figures")], args.repeats)
+        figures = ["fold", "--polygon", "6", "--quiet", "--out", str(work / "figures")]
+        runs = {"fold_figures": [], "fold_figures_in_process": []}
+        for _ in range(args.repeats):  # interleaved: the machine's drift hits both alike
+            runs["fold_figures"].append(_timed(ringfold + figures)[0])
+            runs["fold_figures_in_process"].append(_timed([py, "-c", IN_PROCESS_FIGURES] + figures)[0])
+        for key, times in runs.items():
+            rows[key] = {"median": statistics.median(times), "min": min(times), "runs": times}
         cold = []
         announced = []
         for k in range(args.cold_repeats):
             cache = work / f"empty-cache-{k}"
-            seconds, run = _timed(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out",
+            # without --json, which (like --quiet) keeps stderr silent, so the announcement shows
+            seconds, run = _timed(ringfold + ["fold", "--polygon", "6", "--no-figures", "--out",
                                               str(work / f"cold-{k}")], env={"NUMBA_CACHE_DIR": str(cache)})
             cold.append(seconds)
             announced.append("compiling the numerical kernels" in run.stderr)
@@ -119,7 +131,11 @@ def main() -> None:
     line("ringfold --help", rows["help"], rows["eager_import"], "eager import", 0.3)
     line("numba floor: numpy + numba + 1 cached kernel", rows["numba_floor"])
     line("ringfold fold --polygon 6 --json --no-figures", rows["fold_json"], rows["numba_floor"], "numba floor", 0.6)
+    line("fold, figures drawn after it, in process (before)", rows["fold_figures_in_process"], rows["fold_json"],
+         "without figures")
     line("ringfold fold --polygon 6 (four figures)", rows["fold_figures"], rows["fold_json"], "without figures", 1.5)
+    line("  the same, against figures drawn in process", rows["fold_figures"], rows["fold_figures_in_process"],
+         "in process")
     line("first fold, empty kernel cache", rows["first_fold"], rows["fold_json"], "warm cache", 5.0)
     print(f"{'':44s} the first fold announced its compile: {'yes' if rows['first_fold']['announced'] else 'NO'}")
     if args.json:

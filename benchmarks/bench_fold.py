@@ -156,11 +156,20 @@ class _TimedProblem:
         self.residual_calls += 1
         return r
 
+    def chord_correct(self, *args):
+        """The rod's compiled chord iterates; their residual calls and time count as ``residual``'s."""
+        t = time.perf_counter()
+        out = self.problem.chord_correct(*args)
+        self.residual_seconds += time.perf_counter() - t
+        self.residual_calls += out[4]
+        return out
+
 
 class _TimedNoResidual(_TimedProblem):
     """The same without ``residual`` (what the original algorithm sees)."""
 
     residual = None
+    chord_correct = None
 
 
 def bench_fold(ring, repeats: int, settings=None) -> tuple[dict, object]:
@@ -448,7 +457,7 @@ def main(argv=None) -> int:
         print(f"{'    CPU time of the call (process_time)':58s} {_ms(b_['fold_call_cpu_s'])}")
         print(f"{'    continuation alone (' + str(b_['evaluations']) + ' evaluate + ' + str(b_['residual_evaluations']) + ' residual calls)':58s} "
               f"{_ms(b_['continuation_s'])}")
-        print(f"{'    of which in evaluate / residual (fastest run)':58s} {1e3 * b_['evaluate_total_s']:9.2f} "
+        print(f"{'    of which evaluate / compiled chord (fastest run)':58s} {1e3 * b_['evaluate_total_s']:9.2f} "
               f"{1e3 * b_['residual_total_s']:9.2f}")
     for label, key in (("summarize(passages=False)", "passages_false"), ("summarize() (passages searched)", "passages_true")):
         print(f"{'(b) ' + label:58s} {_ms(fsum[key]['summarize_s'])}")
