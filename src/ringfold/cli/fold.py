@@ -83,9 +83,12 @@ def fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation
 
 def _fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbation, contact, contact_width,
           contact_force, load_texts, load_end, drawer, ring_options):
-    """The fold command: check the options, then :func:`_fold_and_report`."""
+    """The fold command, its figures drawn by ``drawer`` if one started."""
     ring, section, material = build_specs(pop_ring_values(ring_options), given_options())
     loading = _loading(load_texts, load_end)
+    from ..analysis import summarize
+    from ..fold import fold as fold_ring
+    from ..io import summary_to_json
     from ..results import Model
 
     model = Model(model)
@@ -121,26 +124,12 @@ def _fold(out_dir, as_json, no_figures, quiet, model, nodes, refine, perturbatio
                              max_step_turning=base.max_step_turning / refine)
     require_applicable(ring, model, options, loading)
     _check_fold(ring, section, model, options)
-    from ..provenance import fold_inputs
+    from ..provenance import fold_inputs, result_provenance
     from ..specs import design_label
 
     out_dir, replaced = choose_output_folder(out_dir, f"{design_label(ring)}-{model.value}",
                                              fold_inputs(ring, section, material, model))
     prepare_output_folder(out_dir)
-    _fold_and_report(ring, section, material, loading, model, options, out_dir, replaced, as_json, quiet, nodes,
-                     contact, not no_figures, drawer)
-
-
-def _fold_and_report(ring, section, material, loading, model, options, out_dir, replaced, as_json, quiet, nodes,
-                     contact, figures, drawer):
-    """The fold command after its checks: fold, print, write the outputs (``figures`` through ``drawer`` if
-    one started)."""
-    from ..analysis import summarize
-    from ..fold import fold as fold_ring
-    from ..io import summary_to_json
-    from ..provenance import result_provenance
-    from ..results import Model
-
     show_progress = not quiet and not as_json
     compiling = announce_compile(model, contact=bool(contact), quiet=not show_progress)
     if show_progress:
@@ -169,7 +158,7 @@ def _fold_and_report(ring, section, material, loading, model, options, out_dir, 
         from ..loads import LoadCurves
 
         extra["load_curves"] = LoadCurves.from_result(result).to_dict()
-    files = write_fold_outputs(result, summary, out_dir, figures=figures and len(result.path) > 0,
+    files = write_fold_outputs(result, summary, out_dir, figures=not no_figures and len(result.path) > 0,
                                figure_process=drawer, **extra)
     if as_json:
         click.echo(summary_to_json(summary, **extra))
