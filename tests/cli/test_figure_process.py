@@ -63,3 +63,20 @@ def test_a_command_that_stops_early_leaves_no_figure_process(tmp_path):
     assert res.exit_code == 2 and "curvature" in res.output
     assert _no_children_left()
     assert not any(tmp_path.glob("*.png"))
+
+
+def test_a_figure_process_that_never_answers_is_stopped_and_the_figures_drawn_here(tmp_path, monkeypatch):
+    def stuck(job_fd, answer_fd):
+        os.read(job_fd, 1)
+        import time
+
+        time.sleep(60)
+
+    monkeypatch.setattr(figures, "_serve", stuck)
+    process = figures.FigureProcess.start()
+    if process is None:
+        pytest.skip("another thread runs in this test process: no figure process")
+    result = fold(PolygonRing(6, 0.0))
+    with pytest.raises(RuntimeError, match="no answer in 0.5 s"):
+        process.draw(result, tmp_path, timeout=0.5)
+    assert _no_children_left()

@@ -16,13 +16,19 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import select
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["FigureProcess", "figure_process"]
+__all__ = ["ANSWER_TIMEOUT", "FigureProcess", "figure_process"]
+
+#: Seconds the command waits for the figure process's answer before it stops the process
+#: and draws the figures itself (four figures take about a second; a 960-node fold a few).
+ANSWER_TIMEOUT = 300.0
 
 
 class FigureProcess:
@@ -63,7 +69,7 @@ class FigureProcess:
         os.close(answer_write)
         return cls(pid, job_write, answer_read)
 
-    def draw(self, result, folder: Path, shape=None) -> dict[str, Path]:
+    def draw(self, result, folder: Path, shape=None, timeout: float = ANSWER_TIMEOUT) -> dict[str, Path]:
         """The child's :func:`~ringfold.plotting.save_figures` of ``result`` into ``folder``
         (``shape``: the result's folded shape, if known; the child then needs no shape analysis).
 
@@ -75,21 +81,28 @@ class FigureProcess:
         try:
             job = pickle.dumps((result, Path(folder), shape), protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
-            self.close()
+            self.close(stop=True)
             raise RuntimeError(f"could not hand the result to the figure process: {exc}") from None
-        job_fd, self._to_child = self._to_child, -1
-        answer_fd, self._from_child = self._from_child, -1
+        job_fd, answer_fd = self._to_child, self._from_child
+        self._to_child = self._from_child = -1
+        answer = None
+        deadline = time.monotonic() + timeout
         try:
-            with os.fdopen(job_fd, "wb") as pipe:  # closing it tells the child the job is complete
-                pipe.write(job)
-            with os.fdopen(answer_fd, "rb") as pipe:
-                answer = pipe.read()
+            sent = _write_all(job_fd, job, deadline)
+            os.close(job_fd)  # tells the child the job is complete
+            job_fd = -1
+            if sent:
+                answer = _read_all(answer_fd, deadline)
         except OSError as exc:
             raise RuntimeError(f"the figure process failed: {exc}") from None
         finally:
-            with contextlib.suppress(OSError):
-                os.close(answer_fd)  # if the job's write failed before the answer pipe was opened
-            self.close()
+            for fd in (job_fd, answer_fd):
+                if fd >= 0:
+                    with contextlib.suppress(OSError):
+                        os.close(fd)
+            self.close(stop=answer is None)
+        if answer is None:
+            raise RuntimeError(f"the figure process gave no answer in {timeout:g} s")
         if not answer:
             raise RuntimeError("the figure process ended without drawing")
         status, payload = pickle.loads(answer)
@@ -97,26 +110,53 @@ class FigureProcess:
             raise RuntimeError(payload)
         return {name: Path(path) for name, path in payload.items()}
 
-    def close(self) -> None:
-        """Reap the child; one that was given no job is stopped at once (it has drawn nothing)."""
+    def close(self, stop: bool | None = None) -> None:
+        """Reap the child, stopping it first if ``stop`` (by default: if it was given no job,
+        so it has drawn nothing)."""
         if self._done:
             return
         self._done = True
-        idle = self._to_child >= 0
+        if stop is None:
+            stop = self._to_child >= 0
         for fd in (self._to_child, self._from_child):
             if fd >= 0:
                 with contextlib.suppress(OSError):
                     os.close(fd)
+        self._to_child = self._from_child = -1
         with contextlib.suppress(ChildProcessError, OSError):
-            if idle:
+            if stop:
                 os.kill(self._pid, signal.SIGKILL)
             os.waitpid(self._pid, 0)
 
 
+def _write_all(fd: int, data: bytes, deadline: float) -> bool:
+    """Write ``data`` to the pipe ``fd``; ``False`` if the reader has not taken it all by ``deadline``
+    (``time.monotonic``)."""
+    view = memoryview(data)
+    while view:
+        left = deadline - time.monotonic()
+        if left <= 0.0 or not select.select([], [fd], [], left)[1]:
+            return False
+        view = view[os.write(fd, view[:select.PIPE_BUF]):]
+    return True
+
+
+def _read_all(fd: int, deadline: float) -> bytes | None:
+    """Everything written to ``fd`` until its writer closes it, or ``None`` if that takes past
+    ``deadline`` (``time.monotonic``)."""
+    chunks = []
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0.0 or not select.select([fd], [], [], left)[0]:
+            return None
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+
+
 def _serve(job_fd: int, answer_fd: int) -> None:
     """The child's work: load and warm matplotlib, wait for the job, draw, answer."""
-    import select
-
     from ..plotting import save_figures
     from ..plotting.fold import warm_up
 
