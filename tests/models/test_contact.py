@@ -207,6 +207,28 @@ def test_a_straight_motion_through_a_strand_is_caught():
     assert not model.crosses(X0, X2)
 
 
+@pytest.mark.parametrize("sides, c", [(6, -2.09), (4, 1.0)])
+def test_the_factor_table_gives_the_factors_of_the_close_pairs_lookup(sides, c):
+    """Double-layer rings, whose layers lie within the barrier's reach when deployed: the
+    cells x cells table of the pairs' factors equals the per-pair lookup of the close
+    pairs' cells, for random pairs and for the deployed candidates (bit for bit)."""
+    from ringfold.section import Material, Section, Stiffness
+
+    ring = CoiledPolygonRing(sides, 2, c)
+    st = Stiffness(Section(), Material())
+    model = DiscreteRingProblem(ring, st.alpha, st.beta, 1e5, DEROptions(nodes=240, contact=True), Section()).contact
+    assert model._factor_table is not None and len(model._keys) > 100
+    rng = np.random.default_rng(7)
+    pairs = np.sort(rng.integers(0, model.N, size=(5000, 2)), axis=1)
+    close, _ = model.deployed_pairs
+    pairs = np.vstack([pairs, close])
+    table = model.factors(pairs)
+    model._factor_table = None
+    lookup = model.factors(pairs)
+    assert np.array_equal(table, lookup)
+    assert np.any((table > 0.0) & (table < 1.0)) and np.any(table == 0.0)  # reduced and left-out pairs occur
+
+
 # --- consistency with the contact-free model ----------------------------------------------------
 def test_contact_never_active_changes_nothing():
     """The straight hexagon folded to theta = 2.2, before any strands come within reach:

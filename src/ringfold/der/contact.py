@@ -150,6 +150,10 @@ DEPLOYED_FACTOR_MIN = 0.25
 #: Arc length (in R0, along both strands) over which a deployed pair's factor ``f`` is
 #: shared with its neighbours (at least the longest edge).
 FACTOR_SPREAD = 0.05
+
+#: Rings of at most this many :data:`FACTOR_SPREAD` cells keep every pair's factor in a
+#: cells x cells table (8 bytes per entry); longer ones look the close pairs up per pair.
+FACTOR_TABLE_CELLS = 1500
 #: Margin of the Verlet lists of candidate pairs, in units of the search radius: pairs
 #: within ``(1 + VERLET_SKIN)`` times it are kept and searched again only after some
 #: midpoint has moved by half that margin.
@@ -1014,6 +1018,20 @@ class SelfContact:
             fmin = np.ones(len(keys))
             np.minimum.at(fmin, inverse, f[close])
             self._keys, self._key_factor = keys, fmin
+        self._factor_table = self._spread_factors() if self._cells <= FACTOR_TABLE_CELLS else None
+
+    def _spread_factors(self) -> np.ndarray:
+        """``table[cj, ck]``: the factor :meth:`factors` gives a pair of edges in the cells
+        ``cj`` and ``ck`` (the smallest over the close pairs' keys in the 3 x 3 cells round
+        ``(cj, ck)`` and round ``(ck, cj)``, before the cut at :data:`DEPLOYED_FACTOR_MIN`)."""
+        n = self._cells
+        table = np.ones((n, n))
+        kj, kk = self._keys // n, self._keys % n
+        for a in (-1, 0, 1):
+            for b in (-1, 0, 1):
+                np.minimum.at(table, ((kj - a) % n, (kk - b) % n), self._key_factor)
+                np.minimum.at(table, ((kk - a) % n, (kj - b) % n), self._key_factor)
+        return table
 
     def _cell_of(self, edges: np.ndarray) -> np.ndarray:
         return np.minimum((self.s_mid[edges] // self._cell).astype(np.int64), self._cells - 1)
@@ -1093,7 +1111,10 @@ class SelfContact:
         deployed shape lies within a cell of it (cells of :data:`FACTOR_SPREAD` of arc
         length on both strands), then the smallest such factor; 0: left out."""
         f = np.ones(len(pairs))
-        if len(self._keys) and len(pairs):
+        if len(self._keys) and len(pairs) and self._factor_table is not None:
+            f = self._factor_table[self._cell_of(pairs[:, 0]), self._cell_of(pairs[:, 1])]
+            f[f < DEPLOYED_FACTOR_MIN] = 0.0
+        elif len(self._keys) and len(pairs):  # too many cells for a table: look the keys up
             n = self._cells
             cj, ck = self._cell_of(pairs[:, 0]), self._cell_of(pairs[:, 1])
             for a in (-1, 0, 1):
