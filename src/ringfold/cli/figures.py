@@ -1,7 +1,8 @@
 """A figure process started before the fold, so that matplotlib loads while the fold runs.
 
-Importing matplotlib and drawing the first figure take about as long as a whole rod fold
-(0.3-0.6 s each on the reference 2-core machine). ``ringfold fold`` therefore forks a copy
+Importing matplotlib and drawing a first figure take 0.3-0.6 s each on the reference
+2-core machine, about as long as the rest of a rod fold's command (numba's start-up, the
+fold, the summary). ``ringfold fold`` therefore forks a copy
 of itself before it folds: the copy imports the plotting layer and draws a small figure
 to warm matplotlib's caches, then waits. When the fold is done, the command sends it the
 result (pickled, through a pipe) and the copy draws the standard figures
