@@ -207,26 +207,40 @@ def test_a_straight_motion_through_a_strand_is_caught():
     assert not model.crosses(X0, X2)
 
 
+def _factors_by_lookup(model, pairs):
+    """The factors' rule as stated: the smallest factor of the close pairs' keys in the
+    3 x 3 cells round the pair's cells ``(cj, ck)`` or round ``(ck, cj)``, cut below
+    DEPLOYED_FACTOR_MIN (18 lookups per pair)."""
+    n, keys, kf = model._cells, model._keys, model._key_factor
+    cj, ck = model._cell_of(pairs[:, 0]), model._cell_of(pairs[:, 1])
+    f = np.ones(len(pairs))
+    for a in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            for key in (((cj + a) % n) * n + (ck + b) % n, ((ck + b) % n) * n + (cj + a) % n):
+                idx = np.minimum(np.searchsorted(keys, key), len(keys) - 1)
+                hit = keys[idx] == key
+                f[hit] = np.minimum(f[hit], kf[idx[hit]])
+    f[f < C.DEPLOYED_FACTOR_MIN] = 0.0
+    return f
+
+
 @pytest.mark.parametrize("sides, c", [(6, -2.09), (4, 1.0)])
-def test_the_factor_table_gives_the_factors_of_the_close_pairs_lookup(sides, c):
+def test_the_spread_factors_follow_the_close_pairs_rule(sides, c):
     """Double-layer rings, whose layers lie within the barrier's reach when deployed: the
-    cells x cells table of the pairs' factors equals the per-pair lookup of the close
-    pairs' cells, for random pairs and for the deployed candidates (bit for bit)."""
+    pairs' factors from the spread keys (one lookup per pair) equal the rule's 18 lookups
+    per pair, for random pairs and for the deployed close pairs (bit for bit)."""
     from ringfold.section import Material, Section, Stiffness
 
     ring = CoiledPolygonRing(sides, 2, c)
     st = Stiffness(Section(), Material())
     model = DiscreteRingProblem(ring, st.alpha, st.beta, 1e5, DEROptions(nodes=240, contact=True), Section()).contact
-    assert model._factor_table is not None and len(model._keys) > 100
+    assert len(model._keys) > 100
     rng = np.random.default_rng(7)
-    pairs = np.sort(rng.integers(0, model.N, size=(5000, 2)), axis=1)
     close, _ = model.deployed_pairs
-    pairs = np.vstack([pairs, close])
-    table = model.factors(pairs)
-    model._factor_table = None
-    lookup = model.factors(pairs)
-    assert np.array_equal(table, lookup)
-    assert np.any((table > 0.0) & (table < 1.0)) and np.any(table == 0.0)  # reduced and left-out pairs occur
+    pairs = np.vstack([np.sort(rng.integers(0, model.N, size=(5000, 2)), axis=1), close])
+    f = model.factors(pairs)
+    assert np.array_equal(f, _factors_by_lookup(model, pairs))
+    assert np.any((f > 0.0) & (f < 1.0)) and np.any(f == 0.0) and np.any(f == 1.0)  # every kind occurs
 
 
 # --- consistency with the contact-free model ----------------------------------------------------

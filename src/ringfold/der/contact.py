@@ -151,9 +151,6 @@ DEPLOYED_FACTOR_MIN = 0.25
 #: shared with its neighbours (at least the longest edge).
 FACTOR_SPREAD = 0.05
 
-#: Rings of at most this many :data:`FACTOR_SPREAD` cells keep every pair's factor in a
-#: cells x cells table (8 bytes per entry); longer ones look the close pairs up per pair.
-FACTOR_TABLE_CELLS = 1500
 #: Margin of the Verlet lists of candidate pairs, in units of the search radius: pairs
 #: within ``(1 + VERLET_SKIN)`` times it are kept and searched again only after some
 #: midpoint has moved by half that margin.
@@ -1018,20 +1015,21 @@ class SelfContact:
             fmin = np.ones(len(keys))
             np.minimum.at(fmin, inverse, f[close])
             self._keys, self._key_factor = keys, fmin
-        self._factor_table = self._spread_factors() if self._cells <= FACTOR_TABLE_CELLS else None
+        self._spread_keys, self._spread_factor = self._spread(self._keys, self._key_factor)
 
-    def _spread_factors(self) -> np.ndarray:
-        """``table[cj, ck]``: the factor :meth:`factors` gives a pair of edges in the cells
-        ``cj`` and ``ck`` (the smallest over the close pairs' keys in the 3 x 3 cells round
-        ``(cj, ck)`` and round ``(ck, cj)``, before the cut at :data:`DEPLOYED_FACTOR_MIN`)."""
+    def _spread(self, keys: np.ndarray, factor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cell pairs ``cj * cells + ck`` (sorted) that lie within the 3 x 3 cells round a
+        close pair's key ``(kj, kk)`` or round ``(kk, kj)``, and the smallest factor of those
+        keys for each: what :meth:`factors` gives a pair in those cells."""
         n = self._cells
-        table = np.ones((n, n))
-        kj, kk = self._keys // n, self._keys % n
-        for a in (-1, 0, 1):
-            for b in (-1, 0, 1):
-                np.minimum.at(table, ((kj - a) % n, (kk - b) % n), self._key_factor)
-                np.minimum.at(table, ((kk - a) % n, (kj - b) % n), self._key_factor)
-        return table
+        kj, kk = keys // n, keys % n
+        spread = [((kj - a) % n) * n + (kk - b) % n for a in (-1, 0, 1) for b in (-1, 0, 1)]
+        spread += [((kk - a) % n) * n + (kj - b) % n for a in (-1, 0, 1) for b in (-1, 0, 1)]
+        spread = np.concatenate(spread) if len(keys) else np.zeros(0, dtype=np.int64)
+        out, inverse = np.unique(spread, return_inverse=True)
+        fmin = np.ones(len(out))
+        np.minimum.at(fmin, inverse, np.tile(factor, 18))
+        return out, fmin
 
     def _cell_of(self, edges: np.ndarray) -> np.ndarray:
         return np.minimum((self.s_mid[edges] // self._cell).astype(np.int64), self._cells - 1)
@@ -1111,19 +1109,12 @@ class SelfContact:
         deployed shape lies within a cell of it (cells of :data:`FACTOR_SPREAD` of arc
         length on both strands), then the smallest such factor; 0: left out."""
         f = np.ones(len(pairs))
-        if len(self._keys) and len(pairs) and self._factor_table is not None:
-            f = self._factor_table[self._cell_of(pairs[:, 0]), self._cell_of(pairs[:, 1])]
-            f[f < DEPLOYED_FACTOR_MIN] = 0.0
-        elif len(self._keys) and len(pairs):  # too many cells for a table: look the keys up
-            n = self._cells
-            cj, ck = self._cell_of(pairs[:, 0]), self._cell_of(pairs[:, 1])
-            for a in (-1, 0, 1):
-                for b in (-1, 0, 1):
-                    keys = ((cj + a) % n) * n + (ck + b) % n
-                    for key_set in (keys, ((ck + b) % n) * n + (cj + a) % n):
-                        idx = np.minimum(np.searchsorted(self._keys, key_set), len(self._keys) - 1)
-                        hit = self._keys[idx] == key_set
-                        f[hit] = np.minimum(f[hit], self._key_factor[idx[hit]])
+        keys = self._spread_keys
+        if len(keys) and len(pairs):
+            key = self._cell_of(pairs[:, 0]) * self._cells + self._cell_of(pairs[:, 1])
+            idx = np.minimum(np.searchsorted(keys, key), len(keys) - 1)
+            hit = keys[idx] == key
+            f[hit] = self._spread_factor[idx[hit]]
             f[f < DEPLOYED_FACTOR_MIN] = 0.0
         return f
 
