@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+import threading
 
 import pytest
 from click.testing import CliRunner
@@ -23,38 +24,73 @@ def _no_children_left() -> bool:
     return False
 
 
-def test_the_commands_figure_process_draws_the_files_drawn_in_process(tmp_path):
-    # a real command-line process (its figure process is forked before the fold)
+def _watch_draw(monkeypatch) -> list:
+    """Record each ``FigureProcess.draw``'s outcome: ``"drawn"`` or the exception it raised."""
+    outcomes = []
+    draw = figures.FigureProcess.draw
+
+    def watched(self, *args, **kwargs):
+        try:
+            out = draw(self, *args, **kwargs)
+        except RuntimeError as exc:
+            outcomes.append(exc)
+            raise
+        outcomes.append("drawn")
+        return out
+
+    monkeypatch.setattr(figures.FigureProcess, "draw", watched)
+    return outcomes
+
+
+def _run_fold(folder):
+    res = CliRunner().invoke(main, ["fold", "--polygon", "6", "--out", str(folder), "--quiet"],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+
+
+def _same_files_as_drawn_here(folder, reference):
+    save_figures(fold(PolygonRing(6, 0.0)), reference)
+    for name in NAMES:
+        assert (folder / name).read_bytes() == (reference / name).read_bytes(), name
+
+
+def test_the_commands_figure_process_draws_the_files_drawn_in_process(tmp_path, monkeypatch):
+    if threading.active_count() != 1:
+        pytest.skip("another thread runs in this test process: the command would not fork")
+    outcomes = _watch_draw(monkeypatch)
+    _run_fold(tmp_path / "cli")
+    assert outcomes == ["drawn"]  # the figure process drew them, not the fallback
+    _same_files_as_drawn_here(tmp_path / "cli", tmp_path / "here")
+    assert _no_children_left()
+
+
+def test_a_real_command_line_run_writes_its_figures(tmp_path):
     run = subprocess.run([sys.executable, "-m", "ringfold.cli", "fold", "--polygon", "6", "--out",
                           str(tmp_path / "cli"), "--quiet"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
-    save_figures(fold(PolygonRing(6, 0.0)), tmp_path / "here")
-    for name in NAMES:
-        assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
+    _same_files_as_drawn_here(tmp_path / "cli", tmp_path / "here")
 
 
-@pytest.mark.parametrize("how", ["no process", "process fails"])
-def test_figures_are_drawn_in_process_when_the_figure_process_is_missing_or_fails(tmp_path, monkeypatch, how):
-    if how == "no process":
-        monkeypatch.setattr(figures.FigureProcess, "start", classmethod(lambda cls: None))
-    started = []
-    if how == "process fails":
-        def broken(job_fd, answer_fd):
-            raise RuntimeError("no matplotlib here")
+def test_figures_are_drawn_in_process_when_there_is_no_figure_process(tmp_path, monkeypatch):
+    monkeypatch.setattr(figures.FigureProcess, "start", classmethod(lambda cls: None))
+    outcomes = _watch_draw(monkeypatch)
+    _run_fold(tmp_path)
+    assert outcomes == []
+    _same_files_as_drawn_here(tmp_path, tmp_path / "reference")
 
-        monkeypatch.setattr(figures, "_serve", broken)
-        start = figures.FigureProcess.start
-        monkeypatch.setattr(figures.FigureProcess, "start", classmethod(lambda cls: started.append(start()) or
-                                                                        started[-1]))
-    res = CliRunner().invoke(main, ["fold", "--polygon", "6", "--out", str(tmp_path), "--quiet"],
-                             catch_exceptions=False)
-    assert res.exit_code == 0, res.output
-    if how == "process fails" and started[0] is None:
+
+def test_figures_are_drawn_in_process_when_the_figure_process_fails(tmp_path, monkeypatch):
+    if threading.active_count() != 1:
         pytest.skip("another thread runs in this test process: no figure process to fail")
-    reference = tmp_path / "reference"
-    save_figures(fold(PolygonRing(6, 0.0)), reference)
-    for name in NAMES:
-        assert (tmp_path / name).read_bytes() == (reference / name).read_bytes(), name
+
+    def broken(job_fd, answer_fd):
+        raise RuntimeError("no matplotlib here")
+
+    monkeypatch.setattr(figures, "_serve", broken)
+    outcomes = _watch_draw(monkeypatch)
+    _run_fold(tmp_path)
+    assert len(outcomes) == 1 and isinstance(outcomes[0], RuntimeError)  # it failed, and the command drew
+    _same_files_as_drawn_here(tmp_path, tmp_path / "reference")
     assert _no_children_left()
 
 

@@ -308,7 +308,11 @@ def test_chord_corrector_fold_agrees_with_the_original_algorithm(sides, c):
 def test_compiled_chord_iterates_equal_the_engines_python_loop(sides, c, monkeypatch):
     """The rod's compiled corrector runs the engine's chord arithmetic: the same path bit for bit."""
     ring = PolygonRing(sides, c)
+    calls = []
+    chord = QuarterRodProblem.chord_correct
+    monkeypatch.setattr(QuarterRodProblem, "chord_correct", lambda self, *a: calls.append(1) or chord(self, *a))
     compiled = fold(ring)
+    assert len(calls) >= len(compiled.path) - 2  # the compiled iterates corrected (nearly) every step
     monkeypatch.delattr(QuarterRodProblem, "chord_correct")
     python_loop = fold(ring)
     assert compiled.status.ok and len(compiled.path) == len(python_loop.path)

@@ -10,6 +10,8 @@ Progress goes to stderr; results to stdout.
 
 from __future__ import annotations
 
+import contextlib
+
 import math
 import os
 import sys
@@ -318,10 +320,9 @@ def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, 
         if figure_process is not None:
             from ..analysis import folded_shape
 
-            try:  # the shape costs milliseconds here; the figure process would first import its KD-tree
+            with contextlib.suppress(RuntimeError):  # it failed: drawn here below
+                # the shape costs milliseconds here; the figure process would first import its KD-tree
                 drawn = figure_process.draw(result, out_dir, folded_shape(result))
-            except RuntimeError:
-                drawn = None
         if drawn is None:
             from ..plotting import save_figures
 

@@ -85,18 +85,12 @@ def full_ring(states: np.ndarray, node_s: np.ndarray, R0: float, compiled: bool 
     return s * R0, pts * R0, frs, kap
 
 
-_LOADED: list[bool] = []  # [True] once this process has loaded every kernel
-
-
 def _kernels_loaded() -> bool:
     """Whether this process has already loaded (or compiled) every kernel a rod fold runs."""
-    if not _LOADED:
-        # chord_update stands for the engine's dense kernels: load_kernels calls it after the LU's
-        kernels = (K.quarter_system, K.quarter_residual, K.quarter_chord, K.quarter_states_many,
-                   K.full_ring_images, chord_update)
-        if all(kernel.signatures for kernel in kernels):
-            _LOADED.append(True)
-    return bool(_LOADED)
+    # chord_update stands for the engine's dense kernels: load_kernels calls it after the LU's
+    kernels = (K.quarter_system, K.quarter_residual, K.quarter_chord, K.quarter_states_many, K.full_ring_images,
+               chord_update)
+    return all(kernel.signatures for kernel in kernels)
 
 
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
