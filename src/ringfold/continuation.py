@@ -106,6 +106,10 @@ class SpecialPoint:
     lam: float
 
 
+#: A step below this fraction of the largest step taken regrows with
+#: ``ContinuationSettings.step_regrowth``.
+REGROWTH_BELOW = 0.1
+
 _CORRECTORS = ("auto", "newton", "chord")
 _PREDICTORS = ("auto", "tangent", "quadratic")
 
@@ -134,6 +138,13 @@ class ContinuationSettings:
         Newton iterations per corrector before the step is retried smaller.
     target_iterations
         Steps grow when the corrector needs fewer iterations, shrink when more.
+    step_regrowth
+        ... by the factor ``(target_iterations / iterations) ** 0.5`` (between 0.5 and 2
+        per step, and no more than the tangent's turning allows), with this exponent
+        instead of 0.5 while the step is below :data:`REGROWTH_BELOW` times the largest
+        step taken (after cuts). The default 0.5 changes nothing; 1 regrows the steps
+        faster, for a stiff problem whose Newton needs about the same few iterations from
+        any predictor however close (the full ring's).
     max_steps
         Hard limit on accepted steps.
     corrector
@@ -172,6 +183,7 @@ class ContinuationSettings:
     corrector: str = "auto"
     predictor: str = "auto"
     max_chord_iterations: int = 10
+    step_regrowth: float = 0.5
 
     def __post_init__(self) -> None:
         if self.corrector not in _CORRECTORS:
@@ -182,7 +194,7 @@ class ContinuationSettings:
             raise ValueError(f"ContinuationSettings.max_chord_iterations must be >= 1, got "
                              f"{self.max_chord_iterations!r}")
         for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance",
-                     "step_tolerance"):
+                     "step_tolerance", "step_regrowth"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContinuationSettings.{name} must be positive, got {value!r}")
@@ -899,6 +911,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
     x, lam, s = start.x, start.lam, 0.0
     ds = settings.initial_step
     last_tangent, last_ds = None, 0.0  # the tangent before the current one and the step between them
+    largest = settings.initial_step  # the largest step so far (see step_regrowth)
 
     for _ in range(settings.max_steps):
         tx, tl = tangent
@@ -969,7 +982,9 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         x, lam, tangent, lu = out.x, out.lam, new_tangent, new_lu
         # step control: Newton effort (the chord converges linearly: twice the target) and tangent turning
         target = settings.target_iterations * (2 if used_chord else 1)
-        factor = (target / max(out.iterations, 1)) ** 0.5
+        largest = max(largest, step)
+        exponent = settings.step_regrowth if ds < REGROWTH_BELOW * largest else 0.5
+        factor = (target / max(out.iterations, 1)) ** exponent
         if angle > settings.max_tangent_angle:
             factor = min(factor, settings.max_tangent_angle / angle)
         ds *= min(2.0, max(0.5, factor))

@@ -905,6 +905,37 @@ def motion_crosses(X0, X1, pairs, eps):
     return False
 
 
+@njit(cache=True)
+def verlet_pairs(X, mid_ref, reach, radius, pairs):
+    """The pairs of a Verlet list, built for the edge midpoints ``mid_ref`` with ``reach``,
+    whose midpoints of ``X`` lie within ``radius``: ``(pairs, True)``; ``(no pairs,
+    False)`` when a midpoint has moved too far for the list to hold every such pair (a
+    pair within ``radius`` now was within ``radius`` plus twice the largest move then)."""
+    N = X.shape[0]
+    mid = np.empty((N, 3))
+    moved = 0.0
+    for i in range(N):
+        nxt = i + 1 if i + 1 < N else 0
+        d2 = 0.0
+        for c in range(3):
+            mid[i, c] = 0.5 * (X[i, c] + X[nxt, c])
+            d = mid[i, c] - mid_ref[i, c]
+            d2 += d * d
+        moved = max(moved, d2)
+    if radius + 2.0 * math.sqrt(moved) > reach:
+        return pairs[:0], False
+    keep = np.zeros(pairs.shape[0], dtype=np.bool_)
+    r2 = radius * radius
+    for n in range(pairs.shape[0]):
+        j, k = pairs[n, 0], pairs[n, 1]
+        d2 = 0.0
+        for c in range(3):
+            d = mid[j, c] - mid[k, c]
+            d2 += d * d
+        keep[n] = d2 <= r2
+    return pairs[keep], True
+
+
 # --- the model -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ContactGeometry:
@@ -1050,13 +1081,13 @@ class SelfContact:
         ``radius`` now was then within ``radius`` plus twice the largest move), so the
         answer is the same as a fresh search's.
         """
-        mid = 0.5 * (X + np.roll(X, -1, axis=0))
         cached = self._verlet.get(list_name) if list_name is not None else None
         if cached is not None and cached[2] == min_arc:
             mid_ref, reach, _, pairs = cached
-            moved = float(np.sqrt(np.max(np.einsum("ij,ij->i", mid - mid_ref, mid - mid_ref))))
-            if radius + 2.0 * moved <= reach:
-                return self._closer_than(mid, pairs, radius)
+            near, complete = verlet_pairs(X, mid_ref, reach, radius, pairs)
+            if complete:
+                return near
+        mid = 0.5 * (X + np.roll(X, -1, axis=0))
         reach = radius * (1.0 + VERLET_SKIN) if list_name is not None else radius
         pairs = cKDTree(mid).query_pairs(reach, output_type="ndarray")
         if not len(pairs):
@@ -1135,7 +1166,7 @@ class SelfContact:
         each other (their centrelines within 5 % of the in-plane contact distance)."""
         eps = CROSSING_FRACTION * self.geometry.smallest
         move = float(np.max(np.linalg.norm(X1 - X0, axis=1)))
-        pairs = self._pairs_within(X0, self.ell_max + 2.0 * move + eps, self.exclusion)
+        pairs = self._pairs_within(X0, self.ell_max + 2.0 * move + eps, self.exclusion, "crossing")
         if not len(pairs):
             return False
         pairs = pairs[self.factors(pairs) > 0.0]

@@ -408,6 +408,7 @@ class DiscreteRingProblem:
         self._contact_active = np.zeros((0, 2), dtype=np.int64)
         self._contact_factor = np.zeros(0)
         self._contact_forces = np.zeros((N, 3))
+        self._union = None  # the Hessian's pattern with the active pairs' (see _plus_contact)
         if options.contact is not None:
             geometry = contact_geometry(options.contact, section or Section(), R0)
             self.contact = SelfContact(geometry, ell, X, Qbar, options.max_edge_turning)
@@ -513,21 +514,21 @@ class DiscreteRingProblem:
                                    self._jt, self._en, True)
             if nnz != pattern[0]:  # pragma: no cover - the free set changed without resetting the pattern
                 raise RuntimeError(f"Hessian pattern of {pattern[0]} entries used for {nnz}")
-            J = self._csc(data)
+            J = None  # built below, with the contact Hessian where there is one
         U_contact = 0.0
         if self.contact is not None:
             terms = self._contact_terms(X, Q, dz)
             if terms is None:  # strands through each other or a renumbering asked for: not a usable point
                 nan = np.full(self.size, np.nan)
+                J = self._csc(data) if J is None else J
                 return Evaluation(nan, J, nan, np.full(2, np.nan), np.full((2, self.size), np.nan), np.full(2, np.nan))
             U_contact, coo, quad_c = terms
             quad += quad_c
             if coo is not None:
-                order = getattr(J, "band_order", None)
-                J = J + scipy.sparse.csc_matrix(coo, shape=J.shape)
-                if order is not None:  # the banded LU checks whether contact keeps it narrow
-                    J.band_order = order
-                J.band_symmetric = True  # the contact energy's Hessian is symmetric too
+                vals, (rows, cols) = coo
+                J = self._plus_contact(data if J is None else J.data, vals, rows, cols)
+        if J is None:
+            J = self._csc(data)
         g = self._grad
         residual = g[self.free_dofs].copy()
         if (self.contact is not None and self.guard and self._ref_X is not None
@@ -583,6 +584,47 @@ class DiscreteRingProblem:
         self._contact_forces = forces
         coo = (vals[:nnz], (rows[:nnz], cols[:nnz])) if nnz else None
         return float(energy), coo, float(quad)
+
+    def _plus_contact(self, elastic_values: np.ndarray, vals: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+        """The CSC Hessian: the ring's, given by its values ``elastic_values`` on the
+        analysed pattern (see :meth:`_to_csc`), plus the contact Hessian's free-free
+        triplets ``(vals, rows, cols)``, on the union of the two patterns.
+
+        The triplets of one set of active pairs come in the same order at every evaluation
+        (zeros are kept), so the union pattern, its band and the maps of ``J``'s values and
+        of the triplets into it are analysed once per active set and numbering; an
+        evaluation then costs one ``bincount``.
+        """
+        n = self.size
+        cached = self._union
+        if (cached is None or cached[0] is not self._pattern or len(cached[1]) != len(rows)
+                or not np.array_equal(cached[2], self._contact_active)):
+            _, _, indices, indptr, _, band_order, _ = self._pattern
+            elastic = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr)) * n + indices
+            contact = cols * n + rows
+            extra = np.sort(contact)
+            extra = extra[np.concatenate([[True], extra[1:] != extra[:-1]])]
+            at = np.searchsorted(elastic, extra)
+            extra_at = extra != elastic[np.minimum(at, len(elastic) - 1)]
+            union = np.insert(elastic, at[extra_at], extra[extra_at])  # sorted: CSC order
+            u_indices = (union % n).astype(np.int32)
+            u_indptr = np.concatenate([[0], np.cumsum(np.bincount(union // n, minlength=n))]).astype(np.int32)
+            position = np.arange(n, dtype=np.int64)
+            if band_order is not None:
+                position[band_order] = np.arange(n, dtype=np.int64)
+            width = bandwidth(u_indptr, u_indices, position)
+            cached = (self._pattern, np.searchsorted(union, contact), self._contact_active.copy(),
+                      np.searchsorted(union, elastic), u_indices, u_indptr, band_order, width)
+            self._union = cached
+        _, to_union, _, elastic_map, indices, indptr, band_order, width = cached
+        data = np.bincount(to_union, weights=vals, minlength=len(indices))
+        data[elastic_map] += elastic_values
+        S = scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
+        if band_order is not None:  # the banded LU checks whether contact keeps it narrow
+            S.band_order = band_order
+        S.band_width = width
+        S.band_symmetric = True  # the contact energy's Hessian is symmetric too
+        return S
 
     def _pressed_inside(self, X: np.ndarray, Q: np.ndarray) -> bool:
         """Whether an active pair is closer than its contact distance (true gap below 0):

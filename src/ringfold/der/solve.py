@@ -52,7 +52,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from ..banded import BandedLU
+from ..banded import CHOLESKY_LIMIT, BandedLU
 from ..continuation import (
     Branch,
     ContinuationSettings,
@@ -73,9 +73,15 @@ __all__ = ["DEFAULT_CONTINUATION", "lowest_eigenvalues", "solve"]
 
 #: Newton tolerances of the discrete ring: its Hessian spans the stiff stretching
 #: (``EA R0^2 / GJ ~ 1e6`` over edges of ~0.03 R0) to the soft bending, so the residual's
-#: round-off floor is ~1e-8; Newton also stops once its update is below 1e-10.
+#: round-off floor is ~1e-8; Newton also stops once its update is below 1e-10. Its
+#: correctors need 3-5 iterations from any predictor, however short the step (the
+#: predictor's stretching residual), so steps cut short regrow in proportion to the
+#: iterations saved (``step_regrowth = 1``): after a contact's onset cut them to 1e-4,
+#: in about 14 steps instead of 28. (Everywhere, that exponent made the double-layer
+#: square's path at c = 1 erratic: it stopped at theta = 2.01.)
 DEFAULT_CONTINUATION = ContinuationSettings(tolerance=1e-7, step_tolerance=1e-10, target_iterations=5,
-                                            max_iterations=12, max_tangent_angle=0.3, max_step=5.0)
+                                            max_iterations=12, max_tangent_angle=0.3, max_step=5.0,
+                                            step_regrowth=1.0)
 
 
 #: Restarts of a contact path for renumbering its edges before it is given up, and
@@ -208,6 +214,7 @@ def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray) -> No
     c.assemble(moved, Q, pairs, factor, problem.free_index, np.zeros_like(problem._grad), np.zeros_like(problem._grad),
                np.zeros_like(problem._jt))
     c.candidates(moved)
+    c.candidates(moved)  # the second search filters the Verlet list of the first
     c.crosses(X, moved)
     c.partners(moved, c.geometry.largest)
 
@@ -283,10 +290,12 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     for i, (canonical, th) in enumerate(zip(branch.x, branch.lam)):
         u = problem.from_canonical(canonical)  # the unknowns in the problem's current numbering
         J = problem.evaluate(u, th).jac_x
-        if options.stability and problem.contact_active and problem.needs_renumbering():
-            # contact couples edges far apart in this numbering: the eigenvalues (which no
-            # numbering changes) from the Hessian renumbered for this configuration, kept
-            # for the next points while it serves them
+        if options.stability and problem.contact_active and (problem.needs_renumbering()
+                                                              or max(getattr(J, "band_width", (0, 0))) > CHOLESKY_LIMIT):
+            # contact couples edges far apart in this numbering (further than a banded
+            # Cholesky serves): the eigenvalues (which no numbering changes) from the
+            # Hessian renumbered for this configuration, kept for the next points while it
+            # serves them
             u = problem.reorder(u, th)
             J = problem.evaluate(u, th).jac_x
         moments[i] = problem.last_loading_moments(th)
