@@ -244,3 +244,59 @@ def test_quadratic_predictor_path_agrees_with_the_tangent_predictor():
 def test_bad_algorithm_settings(kwargs):
     with pytest.raises(ValueError):
         ContinuationSettings(**kwargs)
+
+
+# --- regrowth of steps cut short ---------------------------------------------------------------
+class Pothole:
+    """R = x - lam (the branch x = lam), refusing (NaN) every step longer than ``short``
+    in lam that ends inside ``(a, b)``: the steps are cut there and regrow past ``b``. The
+    tangent predictor lands exactly on the line, so every corrector takes one evaluation."""
+
+    def __init__(self, a=0.5, b=0.6, short=1e-3):
+        self.a, self.b, self.short = a, b, short
+        self.accepted = 0.0
+
+    def evaluate(self, X, lam):
+        if self.a < lam < self.b and lam - self.accepted > self.short:
+            return Evaluation(np.array([math.nan]), np.array([[1.0]]), np.array([-1.0]))
+        if abs(X[0] - lam) < 1e-14:
+            self.accepted = lam
+        return Evaluation(np.array([X[0] - lam]), np.array([[1.0]]), np.array([-1.0]))
+
+
+@pytest.mark.parametrize("regrowth", [0.5, 1.0])
+def test_steps_cut_short_regrow_with_the_regrowth_exponent(regrowth):
+    """Past the pothole every step grows by ``(target / 1) ** exponent``: the regrowth
+    exponent while the step is below ``REGROWTH_BELOW`` times the largest step taken, 0.5
+    above it (and everywhere by default)."""
+    from ringfold.continuation import REGROWTH_BELOW
+
+    settings = ContinuationSettings(target_iterations=2, step_regrowth=regrowth, max_lam_step=0.04)
+    br = continue_branch(Pothole(), np.array([0.0]), 0.0, 1.0, settings)
+    assert br.status is Status.COMPLETED
+    assert np.allclose(br.x[:, 0], br.lam, atol=1e-14)
+    ds = np.diff(br.s)
+    largest = np.maximum.accumulate(ds)
+    past = np.flatnonzero(br.lam[:-1] >= 0.6)[:-1]  # steps out of the pothole (not the landing one)
+    ratio = ds[past + 1] / ds[past]
+    growing = ratio > 1.0 + 1e-12  # below the max_lam_step cap
+    low = ds[past] < REGROWTH_BELOW * largest[past]
+    assert low[growing].any() and (~low[growing]).any()
+    assert ratio[growing & low] == pytest.approx(2.0 ** regrowth, rel=1e-12)
+    assert ratio[growing & ~low] == pytest.approx(2.0 ** 0.5, rel=1e-12)
+
+
+def test_faster_regrowth_takes_fewer_steps_past_a_pothole():
+    """From lam = 0.6 to 1: 17 points regrowing by 2 ** 0.5, 14 by 2 (measured)."""
+    n = {}
+    for e in (0.5, 1.0):
+        br = continue_branch(Pothole(), np.array([0.0]), 0.0, 1.0, ContinuationSettings(target_iterations=2,
+                                                                                         step_regrowth=e))
+        n[e] = int(np.sum(br.lam >= 0.6))
+    assert n[1.0] < n[0.5]
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan])
+def test_bad_regrowth(value):
+    with pytest.raises(ValueError, match="step_regrowth"):
+        ContinuationSettings(step_regrowth=value)

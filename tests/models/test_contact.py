@@ -196,6 +196,72 @@ def test_problem_derivatives_and_work_conjugacy_with_active_contact(contact_fold
     assert (U(theta + h) - U(theta - h)) / (2 * h) == pytest.approx(4 * ev.observables[0], rel=1e-6)
 
 
+def _contact_triplets(pb, u, theta):
+    """The contact Hessian's free-free triplets at ``(u, theta)``, as a sparse matrix."""
+    Z = pb.full_vector(u, theta).reshape(pb.N, -1)
+    X, Q = np.ascontiguousarray(Z[:, :3]), np.ascontiguousarray(Z[:, 3:])
+    c = pb.contact
+    pairs = c.candidates(X)
+    factor = c.factors(pairs)
+    _, active, _, _ = c.values(X, Q, pairs, factor)
+    grad, jt = np.zeros(7 * pb.N), np.zeros(pb.size)
+    _, rows, cols, vals, nnz, _, _ = c.assemble(X, Q, pairs[active], factor[active], pb.free_index,
+                                                np.zeros(7 * pb.N), grad, jt)
+    return scipy.sparse.csc_matrix((vals[:nnz], (rows[:nnz], cols[:nnz])), shape=(pb.size, pb.size)), int(active.sum())
+
+
+def test_the_contact_hessian_joins_the_rings_on_a_cached_pattern(contact_folds):
+    """The Hessian with contact is the ring's plus the contact energy's (scipy's sparse sum
+    as the reference, to round-off), also when the evaluations alternate between two
+    states with different active pairs (the union pattern analysed for one active set is
+    reused only for that set)."""
+    ring = PolygonRing(6, 0.0)
+    result = contact_folds(ring)
+    pairs = result.model_data["contact_pairs"]
+    first = int(np.flatnonzero(pairs > 0)[0])
+    states = [(result.model_data["unknowns"][i], float(result.path.theta[i])) for i in (first, len(pairs) - 1)]
+    pb, plain = _problem(ring, nodes=120), _problem(ring, nodes=120, contact=False)
+    seen = {}
+    for n, (u, theta) in enumerate(states + states):
+        J = pb.evaluate(u, theta).jac_x
+        contact, active = _contact_triplets(pb, u, theta)
+        assert active == pb.contact_active > 0
+        reference = (plain.evaluate(u, theta).jac_x + contact).toarray()
+        dense = J.toarray()
+        assert np.abs(dense - reference).max() <= 1e-12 * np.abs(reference).max()
+        if n >= 2:  # the same state again, after the other one: the same matrix, bit for bit
+            assert np.array_equal(dense, seen[n - 2])
+        seen[n] = dense
+    assert pairs[first] != pairs[-1]  # two different active sets
+
+
+def test_verlet_lists_give_what_a_fresh_search_gives():
+    """Candidate pairs from a Verlet list (kept while no midpoint moved by more than half
+    the margin, rebuilt past it) equal a fresh KD-tree search's, for small and large moves."""
+    ring = PolygonRing(6, 0.0)
+    pb = _problem(ring, nodes=120)
+    c = pb.contact
+    Z = pb.full_vector(pb.deployed_guess(), 0.0).reshape(pb.N, -1)
+    X = np.ascontiguousarray(Z[:, :3])
+    rng = np.random.default_rng(3)
+    radius = 0.3  # many pairs of the deployed hexagon (R0 = 1)
+    c._pairs_within(X, radius, c.exclusion, "test")
+    for scale in (1e-3, 1e-2, 0.2, 1e-3):
+        Y = X + scale * rng.standard_normal(X.shape)
+        listed = c._pairs_within(Y, radius, c.exclusion, "test")
+        fresh = c._pairs_within(Y, radius, c.exclusion)
+        assert len(fresh) > 10 and np.array_equal(listed, fresh)
+    c._verlet.clear()
+    c._pairs_within(X, radius, c.exclusion, "test")  # a list built for X
+    mid_ref, reach, _, listed = c._verlet["test"]
+    half_margin = 0.5 * (reach - radius)
+    for move, usable in ((0.95 * half_margin, True), (1.05 * half_margin, False)):
+        near, complete = C.verlet_pairs(X + [move, 0.0, 0.0], mid_ref, reach, radius, listed)
+        assert complete is usable
+        if usable:  # a rigid shift keeps every distance: the list's pairs within the radius
+            assert np.array_equal(near, c._pairs_within(X, radius, c.exclusion))
+
+
 def test_a_straight_motion_through_a_strand_is_caught():
     """The guard against tunnelling: moving strand B straight through strand A in one
     update (both end configurations apart) is a crossing; moving it alongside is not."""
