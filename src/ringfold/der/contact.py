@@ -485,18 +485,20 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
         _jvar(V, G, H, i, z[i], i)
     # slots 12..: temporaries of the edge-edge primitive and of the mollifier
     AC, BB, Dt, iDt, s, r, t1, t2, t3, P, uA, uB, gam, E, M, S = range(12, 28)
-    _jmul(V, G, H, _A, _C, AC)
-    _jmul(V, G, H, _B, _B, BB)
-    _jlin(V, G, H, 1.0, AC, -1.0, BB, Dt)
-    # mollifier m(Dt / AC) into M (through t1 = 1 / AC)
-    _jfun(V, G, H, 1.0 / V[AC], -1.0 / (V[AC] * V[AC]), 2.0 / (V[AC] * V[AC] * V[AC]), AC, t1)
-    _jmul(V, G, H, Dt, t1, t2)
-    m0, m1, m2 = _mollifier(V[t2], prm[_C0], prm[_C1])
-    _jfun(V, G, H, m0, m1, m2, t2, M)
     V[E] = 0.0
     G[E, :] = 0.0
     H[E, :, :] = 0.0
-    if m0 > 0.0:
+    ac = z[_A] * z[_C]
+    m0, _, _ = _mollifier((ac - z[_B] * z[_B]) * (1.0 / ac), prm[_C0], prm[_C1])  # the jets' arithmetic
+    if m0 > 0.0:  # crossing edges: the edge-edge primitive
+        _jmul(V, G, H, _A, _C, AC)
+        _jmul(V, G, H, _B, _B, BB)
+        _jlin(V, G, H, 1.0, AC, -1.0, BB, Dt)
+        # mollifier m(Dt / AC) into M (through t1 = 1 / AC)
+        _jfun(V, G, H, 1.0 / V[AC], -1.0 / (V[AC] * V[AC]), 2.0 / (V[AC] * V[AC] * V[AC]), AC, t1)
+        _jmul(V, G, H, Dt, t1, t2)
+        m0, m1, m2 = _mollifier(V[t2], prm[_C0], prm[_C1])
+        _jfun(V, G, H, m0, m1, m2, t2, M)
         d = V[Dt]
         _jfun(V, G, H, 1.0 / d, -1.0 / (d * d), 2.0 / (d * d * d), Dt, iDt)
         _jmul(V, G, H, _C, _WA, t1)
@@ -538,6 +540,9 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
     G[S, :] = 0.0
     H[S, :, :] = 0.0
     pp, pv, vv, peA, veA, peB, veB, ivv, rho, q1, q2, q3, Pq, uAq, uBq, gq = range(16)
+    nz_count = np.empty(7, dtype=np.int64)  # the nonzeros of each row of PL[p], in order
+    nz_index = np.empty((7, _NZ), dtype=np.int64)
+    nz_coef = np.empty((7, _NZ))
     any_active = False
     for p in range(6):
         _point_line_inputs(PL, p, z, y)
@@ -567,27 +572,31 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
         _jfun(V7, G7, H7, kappa * b0, kappa * b1 / width, kappa * b2 / (width * width), gq, gq)
         _jfun(V7, G7, H7, _PW[p] * w0, _PW[p] * w1, _PW[p] * w2, rho, rho)
         _jmul(V7, G7, H7, rho, gq, q1)
-        # S += L^T (jet in y)
-        V[S] += V7[q1]
+        # S += L^T (jet in y), L = PL[p]: a few nonzeros per row, visited in order
         for i in range(7):
-            gi = G7[q1, i]
+            n = 0
             for kk in range(_NZ):
                 c = PL[p, i, kk]
                 if c != 0.0:
-                    G[S, kk] += c * gi
+                    nz_index[i, n] = kk
+                    nz_coef[i, n] = c
+                    n += 1
+            nz_count[i] = n
+        V[S] += V7[q1]
+        for i in range(7):
+            gi = G7[q1, i]
+            for a in range(nz_count[i]):
+                G[S, nz_index[i, a]] += nz_coef[i, a] * gi
         for i in range(7):
             for i2 in range(7):
                 hv = H7[q1, i, i2]
                 if hv == 0.0:
                     continue
-                for kk in range(_NZ):
-                    c = PL[p, i, kk]
-                    if c == 0.0:
-                        continue
-                    for k2 in range(_NZ):
-                        c2 = PL[p, i2, k2]
-                        if c2 != 0.0:
-                            H[S, kk, k2] += c * c2 * hv
+                for a in range(nz_count[i]):
+                    kk = nz_index[i, a]
+                    c = nz_coef[i, a]
+                    for b in range(nz_count[i2]):
+                        H[S, kk, nz_index[i2, b]] += c * nz_coef[i2, b] * hv
         any_active = True
     if any_active:
         _jlin(V, G, H, 1.0, E, 1.0, S, E)

@@ -646,9 +646,7 @@ class DiscreteRingProblem:
         blocks = np.stack([pairs[:, 0], (pairs[:, 0] + 1) % N, pairs[:, 1], (pairs[:, 1] + 1) % N], axis=1)
         pos = self._block_pos[blocks]
         lo, hi = pos.min(axis=1), pos.max(axis=1)
-        count = np.zeros(N + 1, dtype=np.int64)
-        np.add.at(count, lo + 1, 1)
-        np.add.at(count, hi, -1)
+        count = np.bincount(lo + 1, minlength=N + 1) - np.bincount(hi, minlength=N + 1)
         return int(np.cumsum(count).max())
 
     def needs_renumbering(self) -> bool:
