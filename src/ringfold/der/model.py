@@ -591,8 +591,8 @@ class DiscreteRingProblem:
         triplets ``(vals, rows, cols)``, on the union of the two patterns.
 
         The triplets of one set of active pairs come in the same order at every evaluation
-        (zeros are kept), so the union pattern, its band and the maps of ``J``'s values and
-        of the triplets into it are analysed once per active set and numbering; an
+        (zeros are kept), so the union pattern, its band and the maps of the ring's values
+        and of the triplets into it are analysed once per active set and numbering; an
         evaluation then costs one ``bincount``.
         """
         n = self.size
