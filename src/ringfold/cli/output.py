@@ -11,7 +11,6 @@ Progress goes to stderr; results to stdout.
 from __future__ import annotations
 
 import contextlib
-
 import math
 import os
 import sys

@@ -209,6 +209,18 @@ _PLINE = np.array([1, 1, 0, 0, 1, 0], dtype=np.int64)
 
 _PL = _point_line_maps()
 
+#: The nonzeros of each row of every point-line map, in order: ``_PL_COUNT[p, i]`` of them,
+#: at ``_PL_INDEX[p, i, :count]`` with the coefficients ``_PL_COEF[p, i, :count]``
+#: (constants of the compiled kernels, which scatter the primitives' Hessians through them).
+_PL_COUNT = np.count_nonzero(_PL, axis=2).astype(np.int64)
+_PL_INDEX = np.zeros(_PL.shape, dtype=np.int64)
+_PL_COEF = np.zeros(_PL.shape)
+for _p, _i in np.ndindex(*_PL.shape[:2]):
+    _nz = np.flatnonzero(_PL[_p, _i])
+    _PL_INDEX[_p, _i, :len(_nz)] = _nz
+    _PL_COEF[_p, _i, :len(_nz)] = _PL[_p, _i, _nz]
+del _p, _i, _nz
+
 
 # --- scalar smooth functions: value, first and second derivative -------------------------
 @njit(cache=True)
@@ -540,9 +552,6 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
     G[S, :] = 0.0
     H[S, :, :] = 0.0
     pp, pv, vv, peA, veA, peB, veB, ivv, rho, q1, q2, q3, Pq, uAq, uBq, gq = range(16)
-    nz_count = np.empty(7, dtype=np.int64)  # the nonzeros of each row of PL[p], in order
-    nz_index = np.empty((7, _NZ), dtype=np.int64)
-    nz_coef = np.empty((7, _NZ))
     any_active = False
     for p in range(6):
         _point_line_inputs(PL, p, z, y)
@@ -572,31 +581,23 @@ def _pair_jets(z, prm, invf, PL, V, G, H, V7, G7, H7, Fz, Fzz, y, wd, we):
         _jfun(V7, G7, H7, kappa * b0, kappa * b1 / width, kappa * b2 / (width * width), gq, gq)
         _jfun(V7, G7, H7, _PW[p] * w0, _PW[p] * w1, _PW[p] * w2, rho, rho)
         _jmul(V7, G7, H7, rho, gq, q1)
-        # S += L^T (jet in y), L = PL[p]: a few nonzeros per row, visited in order
-        for i in range(7):
-            n = 0
-            for kk in range(_NZ):
-                c = PL[p, i, kk]
-                if c != 0.0:
-                    nz_index[i, n] = kk
-                    nz_coef[i, n] = c
-                    n += 1
-            nz_count[i] = n
+        # S += L^T (jet in y), L = PL[p] (= _PL): through its few nonzeros per row, in order
+        count, index, coef = _PL_COUNT[p], _PL_INDEX[p], _PL_COEF[p]
         V[S] += V7[q1]
         for i in range(7):
             gi = G7[q1, i]
-            for a in range(nz_count[i]):
-                G[S, nz_index[i, a]] += nz_coef[i, a] * gi
+            for a in range(count[i]):
+                G[S, index[i, a]] += coef[i, a] * gi
         for i in range(7):
             for i2 in range(7):
                 hv = H7[q1, i, i2]
                 if hv == 0.0:
                     continue
-                for a in range(nz_count[i]):
-                    kk = nz_index[i, a]
-                    c = nz_coef[i, a]
-                    for b in range(nz_count[i2]):
-                        H[S, kk, nz_index[i2, b]] += c * nz_coef[i2, b] * hv
+                for a in range(count[i]):
+                    kk = index[i, a]
+                    c = coef[i, a]
+                    for b in range(count[i2]):
+                        H[S, kk, index[i2, b]] += c * coef[i2, b] * hv
         any_active = True
     if any_active:
         _jlin(V, G, H, 1.0, E, 1.0, S, E)
@@ -1113,12 +1114,7 @@ class SelfContact:
         if list_name is None:
             return pairs
         self._verlet[list_name] = (mid.copy(), reach, min_arc, pairs)
-        return self._closer_than(mid, pairs, radius)
-
-    @staticmethod
-    def _closer_than(mid: np.ndarray, pairs: np.ndarray, radius: float) -> np.ndarray:
-        d = mid[pairs[:, 0]] - mid[pairs[:, 1]]
-        return pairs[np.einsum("ij,ij->i", d, d) <= radius * radius]
+        return verlet_pairs(X, mid, reach, radius, pairs)[0]  # nothing has moved: complete
 
     def partners(self, X: np.ndarray, reach: float, neighbours: int = 24) -> np.ndarray:
         """For every edge, its nearest genuine contact partner within ``reach`` (midpoint

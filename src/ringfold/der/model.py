@@ -50,7 +50,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from ..banded import bandwidth, folded_order
+from ..banded import CHOLESKY_LIMIT, bandwidth, folded_order
 from ..continuation import Evaluation
 from ..geometry import Ring
 from ..loads import Displacement, Rotation, check_loads, default_loads
@@ -651,8 +651,13 @@ class DiscreteRingProblem:
 
     def needs_renumbering(self) -> bool:
         """Whether the active pairs of the last evaluation lie further apart in the current
-        numbering than the banded factorisation serves (see :data:`SPAN_LIMIT`)."""
-        return bool(len(self._contact_active)) and self._too_spread(self._contact_active)
+        numbering than the banded factorisation serves (see :data:`SPAN_LIMIT`), or made
+        its Hessian's band wider than a banded Cholesky takes
+        (:data:`ringfold.banded.CHOLESKY_LIMIT`)."""
+        if not len(self._contact_active):
+            return False
+        wide = self._union is not None and max(self._union[-1]) > CHOLESKY_LIMIT  # the last Hessian's band
+        return self._too_spread(self._contact_active) or wide
 
     def _too_spread(self, pairs: np.ndarray) -> bool:
         return self._span(pairs) > max(SPAN_LIMIT, self.span + 1)

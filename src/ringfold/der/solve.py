@@ -52,7 +52,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from ..banded import CHOLESKY_LIMIT, BandedLU
+from ..banded import BandedLU
 from ..continuation import (
     Branch,
     ContinuationSettings,
@@ -290,8 +290,7 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     for i, (canonical, th) in enumerate(zip(branch.x, branch.lam)):
         u = problem.from_canonical(canonical)  # the unknowns in the problem's current numbering
         J = problem.evaluate(u, th).jac_x
-        if options.stability and problem.contact_active and (problem.needs_renumbering()
-                                                              or max(getattr(J, "band_width", (0, 0))) > CHOLESKY_LIMIT):
+        if options.stability and problem.contact_active and problem.needs_renumbering():
             # contact couples edges far apart in this numbering (further than a banded
             # Cholesky serves): the eigenvalues (which no numbering changes) from the
             # Hessian renumbered for this configuration, kept for the next points while it
