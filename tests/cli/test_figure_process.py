@@ -1,4 +1,8 @@
-"""The fold command's figure process: the same files as drawing in process, and a clean fallback."""
+"""The fold command's figure process: the same files as drawing in process, and a clean fallback.
+
+The tests that fork a figure process, or check that none is left, are marked ``alone``:
+under pytest-xdist they run in a fresh pytest process (see ``tests/conftest.py``).
+"""
 
 import os
 import subprocess
@@ -54,6 +58,7 @@ def _same_files_as_drawn_here(folder, reference):
         assert (folder / name).read_bytes() == (reference / name).read_bytes(), name
 
 
+@pytest.mark.alone
 def test_the_commands_figure_process_draws_the_files_drawn_in_process(tmp_path, monkeypatch):
     if threading.active_count() != 1:
         pytest.skip("another thread runs in this test process: the command would not fork")
@@ -79,6 +84,7 @@ def test_figures_are_drawn_in_process_when_there_is_no_figure_process(tmp_path, 
     _same_files_as_drawn_here(tmp_path, tmp_path / "reference")
 
 
+@pytest.mark.alone
 def test_figures_are_drawn_in_process_when_the_figure_process_fails(tmp_path, monkeypatch):
     if threading.active_count() != 1:
         pytest.skip("another thread runs in this test process: no figure process to fail")
@@ -94,6 +100,7 @@ def test_figures_are_drawn_in_process_when_the_figure_process_fails(tmp_path, mo
     assert _no_children_left()
 
 
+@pytest.mark.alone
 def test_a_command_that_stops_early_leaves_no_figure_process(tmp_path):
     res = CliRunner().invoke(main, ["fold", "--polygon", "6", "--curvature", "9", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "curvature" in res.output
@@ -101,6 +108,7 @@ def test_a_command_that_stops_early_leaves_no_figure_process(tmp_path):
     assert not any(tmp_path.glob("*.png"))
 
 
+@pytest.mark.alone
 def test_a_figure_process_that_never_answers_is_stopped_and_the_figures_drawn_here(tmp_path, monkeypatch):
     def stuck(job_fd, answer_fd):
         os.read(job_fd, 1)

@@ -1,8 +1,8 @@
 """The time bound of each hostile case and the tally of what the cases ended in.
 
 Every case goes through :func:`tally`: the kind of input and what it ended in (a result,
-a clear error, a traceback or a hang); ``conftest.py`` prints the counts at the end of
-the session (``hostile inputs tried: ...``).
+a clear error, a traceback or a hang); ``tests/conftest.py`` prints the counts at the end
+of the session (``hostile inputs tried: ...``), summed over pytest-xdist's workers.
 """
 
 from __future__ import annotations
