@@ -27,9 +27,9 @@ KERNEL_MODULES: dict[Model, tuple[str, ...]] = {
 CONTACT_MODULES: tuple[str, ...] = ("ringfold.der.contact",)
 
 #: Seconds to compile each module's kernels with an empty cache, measured on the reference
-#: 2-core machine (``benchmarks/bench_startup.py``, "first fold"), rounded up.
+#: 2-core machine (``benchmarks/bench_cli.py``, "first fold"), rounded up.
 COMPILE_SECONDS: dict[str, float] = {
-    "ringfold.rod._kernels": 10.0,
+    "ringfold.rod._kernels": 7.0,
     "ringfold.der._kernels": 5.0,
     "ringfold.der.contact": 20.0,
     "ringfold.continuation": 3.0,

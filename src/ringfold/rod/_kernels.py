@@ -102,7 +102,8 @@ def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
     """
     n = WIDTH
     y = np.zeros(n)
-    y[:NSTATE] = y0
+    for i in range(NSTATE):
+        y[i] = y0[i]
     P = np.zeros((n, NSTATE))
     for i in range(NSTATE):
         P[i, i] = 1.0
@@ -132,8 +133,10 @@ def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
             y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
             for c in range(NSTATE):
                 P[i, c] += w * (k1P[i, c] + 2.0 * k2P[i, c] + 2.0 * k3P[i, c] + k4P[i, c])
-    y_end[:] = y
-    P_end[:, :] = P
+    for i in range(n):
+        y_end[i] = y[i]
+        for c in range(NSTATE):
+            P_end[i, c] = P[i, c]
 
 
 @njit(cache=True, fastmath=False)
@@ -142,20 +145,27 @@ def segment_states(y0, k10, length, nsteps, alpha, beta):
     n = WIDTH
     out = np.empty((nsteps + 1, n))
     y = np.zeros(n)
-    y[:NSTATE] = y0
-    out[0] = y
+    for i in range(NSTATE):
+        y[i] = y0[i]
+    for i in range(n):
+        out[0, i] = y[i]
     h = length / nsteps
     a = np.empty(n); b = np.empty(n); c = np.empty(n); d = np.empty(n); ys = np.empty(n)
     for step in range(nsteps):
         _rhs(y, k10, alpha, beta, a)
-        ys[:] = y + 0.5 * h * a
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * a[i]
         _rhs(ys, k10, alpha, beta, b)
-        ys[:] = y + 0.5 * h * b
+        for i in range(n):
+            ys[i] = y[i] + 0.5 * h * b[i]
         _rhs(ys, k10, alpha, beta, c)
-        ys[:] = y + h * c
+        for i in range(n):
+            ys[i] = y[i] + h * c[i]
         _rhs(ys, k10, alpha, beta, d)
-        y += (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
-        out[step + 1] = y
+        w = h / 6.0
+        for i in range(n):
+            y[i] += w * (a[i] + 2.0 * b[i] + 2.0 * c[i] + d[i])
+            out[step + 1, i] = y[i]
     return out
 
 
@@ -260,7 +270,9 @@ def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
     row = 0
     for j in range(m):
         block = segment_states(X[NSTATE * j:NSTATE * j + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta)
-        out[row:row + nsteps[j] + 1] = block
+        for r in range(nsteps[j] + 1):
+            for i in range(WIDTH):
+                out[row + r, i] = block[r, i]
         row += nsteps[j] + 1
     return out
 
@@ -271,7 +283,8 @@ def integrate_segment_state(y0, k10, length, nsteps, alpha, beta, y_end):
     state alone (bitwise the same ``y_end``), about a tenth of the cost."""
     n = WIDTH
     y = np.zeros(n)
-    y[:NSTATE] = y0
+    for i in range(NSTATE):
+        y[i] = y0[i]
     h = length / nsteps
     k1y = np.empty(n); k2y = np.empty(n); k3y = np.empty(n); k4y = np.empty(n)
     ys = np.empty(n)
@@ -289,7 +302,8 @@ def integrate_segment_state(y0, k10, length, nsteps, alpha, beta, y_end):
         w = h / 6.0
         for i in range(n):
             y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
-    y_end[:] = y
+    for i in range(n):
+        y_end[i] = y[i]
 
 
 @njit(cache=True, fastmath=False)
@@ -377,7 +391,10 @@ def quarter_states_many(Xs, lengths, k10s, nsteps, alpha, beta):
         total += nsteps[j] + 1
     out = np.empty((p, total, WIDTH))
     for k in range(p):
-        out[k] = quarter_states(Xs[k], lengths, k10s, nsteps, alpha, beta)
+        block = quarter_states(Xs[k], lengths, k10s, nsteps, alpha, beta)
+        for r in range(total):
+            for i in range(WIDTH):
+                out[k, r, i] = block[r, i]
     return out
 
 
