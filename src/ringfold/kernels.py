@@ -31,7 +31,7 @@ CONTACT_MODULES: tuple[str, ...] = ("ringfold.der.contact",)
 COMPILE_SECONDS: dict[str, float] = {
     "ringfold.rod._kernels": 7.0,
     "ringfold.der._kernels": 5.0,
-    "ringfold.der.contact": 20.0,
+    "ringfold.der.contact": 15.0,
     "ringfold.continuation": 3.0,
     "ringfold.banded": 2.0,
 }

@@ -71,3 +71,37 @@ def test_the_first_fold_says_it_compiles_and_keeps_its_json_clean(tmp_path):
     assert "compil" not in quiet.stderr
     summary = json.loads(quiet.stdout)
     assert 0 < summary["wall_seconds"] < 0.5  # the fold's clock excludes the compile (seconds; a warm fold takes 0.02)
+
+
+_COMPILE_COUNT = """
+import collections, json
+from numba.core import event
+from ringfold import Model, PolygonRing, fold
+from ringfold.der import DEROptions
+with event.install_recorder("numba:compile") as recorder:
+    fold(PolygonRing(6, 0.0))
+    fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=60, contact=True))
+counts = collections.Counter()
+for _, e in recorder.buffer:
+    function = getattr(e.data.get("dispatcher"), "py_func", None)
+    if e.is_start and function is not None and function.__module__.startswith("ringfold"):
+        counts[f"{function.__module__}.{function.__qualname__}"] += 1
+print(json.dumps(counts))
+"""
+
+
+@pytest.mark.slow
+def test_a_first_fold_compiles_each_kernel_once(tmp_path):
+    """With an empty cache, a rod fold and a full-ring fold with contact compile every
+    ringfold kernel once: none again for a literal argument (numba compiles a callee once
+    per distinct constant passed at a call site, half a second each) or for an array
+    that is a view at one call and a copy at another (about 50 kernels are counted)."""
+    import json
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", _COMPILE_COUNT], env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    counts = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(counts) > 30  # the recorder saw the kernels compile
+    assert {name: n for name, n in counts.items() if n > 1} == {}

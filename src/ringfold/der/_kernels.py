@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 BLOCK = 7
 HESS_PER_EDGE = 64 + 100
 
 
-@njit(cache=True)
+@register_jitable  # compiled into each caller once (as njit: once per literal nnz at each call site)
 def _scatter(dofs, g_loc, H_loc, free, dfix, grad, rows, cols, vals, nnz, jtheta, into=False):
     """Add a local gradient/Hessian; split the Hessian into free-free COO entries, the
     free-fixed product with ``dfix`` (into ``jtheta``) and the fixed-fixed quadratic form.

@@ -126,6 +126,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 from scipy.spatial import cKDTree
 
 from ._kernels import BLOCK, _scatter
@@ -279,7 +280,10 @@ def barrier(x, xlo):
 
 
 # --- second-order forward jets in slots: value V[i], gradient G[i], Hessian H[i] ----------
-@njit(cache=True)
+# The jet operations are compiled into their callers (register_jitable) for integer slots,
+# once: as njit functions, numba compiled one copy per distinct literal slot number at a
+# call site (half a second each, 15 copies, most of the contact kernels' first compile).
+@register_jitable
 def _jvar(V, G, H, slot, value, index):
     V[slot] = value
     G[slot, :] = 0.0
@@ -287,7 +291,7 @@ def _jvar(V, G, H, slot, value, index):
     G[slot, index] = 1.0
 
 
-@njit(cache=True)
+@register_jitable
 def _jmul(V, G, H, a, b, c):
     """Jet ``c = a b`` (``c`` distinct from ``a`` and ``b``)."""
     n = G.shape[1]
@@ -302,7 +306,7 @@ def _jmul(V, G, H, a, b, c):
     V[c] = va * vb
 
 
-@njit(cache=True)
+@register_jitable
 def _jlin(V, G, H, alpha, a, beta, b, c):
     """Jet ``c = alpha a + beta b`` (``c`` may be ``a`` or ``b``)."""
     n = G.shape[1]
@@ -313,7 +317,7 @@ def _jlin(V, G, H, alpha, a, beta, b, c):
     V[c] = alpha * V[a] + beta * V[b]
 
 
-@njit(cache=True)
+@register_jitable
 def _jfun(V, G, H, f0, f1, f2, a, c):
     """Jet ``c = f(a)`` from ``f, f', f''`` at ``V[a]`` (``c`` may be ``a``)."""
     n = G.shape[1]
@@ -788,7 +792,7 @@ def contact_assemble(X, Q, pairs, factor, wdelta, wedge, prm, PL, free, dfix, gr
             forces[jn, mm] -= g20[3 + mm]
             forces[k, mm] -= g20[6 + mm]
             forces[kn, mm] -= g20[9 + mm]
-        nnz, qd = _scatter(dofs, g20, H20, free, dfix, grad, rows, cols, vals, nnz, jtheta)
+        nnz, qd = _scatter(dofs, g20, H20, free, dfix, grad, rows, cols, vals, nnz, jtheta, False)
         quad += qd
     return energy, rows, cols, vals, nnz, quad, forces
 
@@ -1091,6 +1095,7 @@ class SelfContact:
         ``radius`` now was then within ``radius`` plus twice the largest move), so the
         answer is the same as a fresh search's.
         """
+        X = np.ascontiguousarray(X)  # one compiled verlet_pairs for views and copies alike
         cached = self._verlet.get(list_name) if list_name is not None else None
         if cached is not None and cached[2] == min_arc:
             mid_ref, reach, _, pairs = cached
