@@ -17,6 +17,10 @@ the moment balance gives the first-order curvature equations
 The variational equations ``Phi' = (df/dy) Phi`` are integrated with the same explicit
 RK4 scheme, so ``Phi`` is the exact derivative of the discrete map and Newton converges
 quadratically to the discrete solution.
+
+Arrays are copied and combined in explicit loops, never by slice assignment
+(``y[:n] = y0``) or array expressions: numba compiles its broadcasting machinery into
+every kernel that has one, seconds of the first run's compile (``benchmarks/README.md``).
 """
 
 from __future__ import annotations
