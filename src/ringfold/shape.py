@@ -1029,35 +1029,46 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         return []
     from scipy.spatial import cKDTree
 
+    # every frame's quantities at once: the next node of each, the longest segment, each
+    # motion's largest displacement, the segment midpoints and the boxes each segment sweeps
+    F = np.stack(frames)
+    R = np.roll(F, -1, axis=1)
+    longest = np.max(np.linalg.norm(R - F, axis=2), axis=1)
+    motion = F[1:] - F[:-1]
+    moves = np.max(np.linalg.norm(motion, axis=2), axis=1)
+    middles = 0.5 * (F + R)
+    # a segment sweeps the convex hull of its four end positions: pairs whose boxes round
+    # those hulls do not overlap never meet
+    boxes_lo = np.minimum(np.minimum(F[:-1], R[:-1]), np.minimum(F[1:], R[1:]))
+    boxes_hi = np.maximum(np.maximum(F[:-1], R[:-1]), np.maximum(F[1:], R[1:]))
     out: list[Passage] = []
     for k in range(1, len(frames)):
-        P0, P1 = frames[k - 1], frames[k]
-        D = P1 - P0
-        seg = max(float(np.max(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1))) for P in (P0, P1))
-        move = float(np.max(np.linalg.norm(D, axis=1)))
+        P0, D = F[k - 1], motion[k - 1]
+        seg = max(float(longest[k - 1]), float(longest[k]))
+        move = float(moves[k - 1])
         if move == 0.0:
             continue
-        mids = 0.5 * (P0 + np.roll(P0, -1, axis=0))
-        pairs = cKDTree(mids).query_pairs(seg + 2.0 * move, output_type="ndarray")
+        pairs = cKDTree(middles[k - 1]).query_pairs(seg + 2.0 * move, output_type="ndarray")
         if not len(pairs):
             continue
         i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
         gap = np.minimum(j - i, n - (j - i))
         i, j = i[gap >= sep], j[gap >= sep]
-        # a segment sweeps the convex hull of its four end positions: pairs whose boxes
-        # round those hulls do not overlap never meet
-        ends = np.stack([P0, np.roll(P0, -1, axis=0), P1, np.roll(P1, -1, axis=0)])
-        box_lo, box_hi = ends.min(axis=0), ends.max(axis=0)
-        meet = np.all((box_lo[i] <= box_hi[j]) & (box_lo[j] <= box_hi[i]), axis=1)
-        i, j = i[meet], j[meet]
+        box_lo, box_hi = boxes_lo[k - 1], boxes_hi[k - 1]
+        for axis in range(3):  # the boxes overlap along every axis (pairs thinned axis by axis)
+            lo, hi = box_lo[:, axis], box_hi[:, axis]
+            meet = (lo[i] <= hi[j]) & (lo[j] <= hi[i])
+            i, j = i[meet], j[meet]
         if not len(i):
             continue
         touch = _PASSAGE_TOUCH_RTOL * seg
-        # the signed volume is a cubic in tau: its coefficients from four samples, then
-        # its signs on a fine grid (a sample where the strands touch takes no side)
-        samples = [_triple(P0, D, i, j, np.full(len(i), tau)) for tau in _PASSAGE_FIT_AT]
-        coef = _PASSAGE_FIT @ np.array([sample[0] for sample in samples])  # rows: tau^0 .. tau^3
-        _, _, a, _, b = samples[0]  # segment lengths at the start of the motion set the scale
+        # the signed volume is a cubic in tau: its coefficients from four samples (one
+        # call for all four), then its signs on a fine grid (a sample where the strands
+        # touch takes no side)
+        m = len(i)
+        volumes, _, a, _, b = _triple(P0, D, np.tile(i, 4), np.tile(j, 4), np.repeat(_PASSAGE_FIT_AT, m))
+        coef = _PASSAGE_FIT @ volumes.reshape(4, m)  # rows: tau^0 .. tau^3
+        a, b = a[:m], b[:m]  # segment lengths at the start of the motion set the scale
         scale = touch * np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
         grid = _PASSAGE_GRID[:, None]
         vol = coef[0] + grid * (coef[1] + grid * (coef[2] + grid * coef[3]))
