@@ -1065,10 +1065,10 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         # the signed volume is a cubic in tau: its coefficients from four samples (one
         # call for all four), then its signs on a fine grid (a sample where the strands
         # touch takes no side)
-        m = len(i)
-        volumes, _, a, _, b = _triple(P0, D, np.tile(i, 4), np.tile(j, 4), np.repeat(_PASSAGE_FIT_AT, m))
-        coef = _PASSAGE_FIT @ volumes.reshape(4, m)  # rows: tau^0 .. tau^3
-        a, b = a[:m], b[:m]  # segment lengths at the start of the motion set the scale
+        count = len(i)
+        volumes, _, a, _, b = _triple(P0, D, np.tile(i, 4), np.tile(j, 4), np.repeat(_PASSAGE_FIT_AT, count))
+        coef = _PASSAGE_FIT @ volumes.reshape(4, count)  # rows: tau^0 .. tau^3
+        a, b = a[:count], b[:count]  # segment lengths at the start of the motion set the scale
         scale = touch * np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
         grid = _PASSAGE_GRID[:, None]
         vol = coef[0] + grid * (coef[1] + grid * (coef[2] + grid * coef[3]))
