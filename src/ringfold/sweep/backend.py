@@ -109,10 +109,14 @@ def cluster_client(scheduler: "str | Client | None" = None, workers: int = 2) ->
     if int(workers) < 1:
         raise ValueError(f"workers {workers!r} is outside the allowed range (integers >= 1)")
     # every socket on the loopback interface; the scheduler's HTTP server (which also runs
-    # without the dashboard) on a free port rather than 8787, which may be taken
+    # without the dashboard) on a free port rather than 8787, which may be taken. The
+    # worker processes log only what is critical: their stderr is the command's, and a
+    # worker whose heartbeat meets the scheduler closing after Ctrl-C logs an error with a
+    # traceback there (a design's failure is in its record; a worker that dies reaches the
+    # client as an exception)
     with _sigint_ignored():
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
     with _quiet_on_interrupt(), cluster, Client(cluster, timeout=CONNECT_TIMEOUT) as client:
         yield client
 
