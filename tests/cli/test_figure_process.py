@@ -1,13 +1,13 @@
 """The fold command's figure process: the same files as drawing in process, and a clean fallback.
 
 The tests that fork a figure process, or check that none is left, are marked ``alone``:
-under pytest-xdist they run in a fresh pytest process (see ``tests/conftest.py``).
+they run in a process without other threads (under pytest-xdist a fresh pytest process,
+see ``tests/conftest.py``), so the command always forks there.
 """
 
 import os
 import subprocess
 import sys
-import threading
 
 import pytest
 from click.testing import CliRunner
@@ -60,8 +60,6 @@ def _same_files_as_drawn_here(folder, reference):
 
 @pytest.mark.alone
 def test_the_commands_figure_process_draws_the_files_drawn_in_process(tmp_path, monkeypatch):
-    if threading.active_count() != 1:
-        pytest.skip("another thread runs in this test process: the command would not fork")
     outcomes = _watch_draw(monkeypatch)
     _run_fold(tmp_path / "cli")
     assert outcomes == ["drawn"]  # the figure process drew them, not the fallback
@@ -86,8 +84,6 @@ def test_figures_are_drawn_in_process_when_there_is_no_figure_process(tmp_path, 
 
 @pytest.mark.alone
 def test_figures_are_drawn_in_process_when_the_figure_process_fails(tmp_path, monkeypatch):
-    if threading.active_count() != 1:
-        pytest.skip("another thread runs in this test process: no figure process to fail")
 
     def broken(job_fd, answer_fd):
         raise RuntimeError("no matplotlib here")
@@ -118,8 +114,7 @@ def test_a_figure_process_that_never_answers_is_stopped_and_the_figures_drawn_he
 
     monkeypatch.setattr(figures, "_serve", stuck)
     process = figures.FigureProcess.start()
-    if process is None:
-        pytest.skip("another thread runs in this test process: no figure process")
+    assert process is not None  # an alone test's process has no other thread: it forks
     result = fold(PolygonRing(6, 0.0))
     with pytest.raises(RuntimeError, match="no answer in 0.5 s"):
         process.draw(result, tmp_path, timeout=0.5)
