@@ -68,7 +68,19 @@ class Evaluation(NamedTuple):
 
 
 class ContinuationProblem(Protocol):
-    """The protocol the continuation engine sees."""
+    """The protocol the continuation engine sees.
+
+    Optional methods the engine uses where a problem has them:
+
+    - ``residual(x, lam)``: the residual alone (the chord corrector of dense problems);
+    - ``admissible_fraction(x, lam, dx, dlam) -> float``: the largest fraction in (0, 1] of
+      an update from ``(x, lam)`` the problem admits (a contact problem: the part that
+      brings no strands through the barrier). The predictor step and every Newton update
+      are scaled by it (by no less than :data:`SMALLEST_FRACTION`);
+    - ``restart_requested() -> bool``: after a failed step, whether the problem asks the
+      run to end at once (status ``STEP_TOO_SMALL``) so that its caller can change the
+      problem (renumber its unknowns) and restart, instead of halving the step further.
+    """
 
     def evaluate(self, x: np.ndarray, lam: float) -> Evaluation: ...
 
@@ -692,6 +704,9 @@ def tangent_and_det_sign(evaluation: Evaluation, previous: tuple[np.ndarray, flo
 #: mean the iteration has reached the accuracy floor of an ill-conditioned Jacobian.
 _STAGNATION = 1e-5
 
+#: Smallest fraction of a predictor or Newton update a problem's ``admissible_fraction`` may impose.
+SMALLEST_FRACTION = 1.0 / 64.0
+
 
 def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, step_tolerance=0.0,
              patient: bool = False) -> _NewtonOutcome:
@@ -702,6 +717,7 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, s
     can jump while Newton's updates still shrink, as the full ring's at fixed parameter).
     """
     x = np.array(x, dtype=float)
+    admissible = getattr(problem, "admissible_fraction", None)
     previous = math.inf
     first = math.inf
     last_step = math.inf
@@ -736,9 +752,14 @@ def _correct(problem, x, lam, border, tolerance, max_iterations, counter=None, s
         try:
             if border is None:
                 d = _SparseLU(ev.jac_x).solve(-r) if _is_sparse(ev.jac_x) else np.linalg.solve(ev.jac_x, -r)
+                if admissible is not None:
+                    d = d * max(admissible(x, lam, d, 0.0), SMALLEST_FRACTION)
                 x = x + d
             else:
                 dx, dl = _solve_bordered(ev.jac_x, ev.jac_lam, tx, tl, -r, -g)
+                if admissible is not None:
+                    a = max(admissible(x, lam, dx, dl), SMALLEST_FRACTION)
+                    dx, dl = a * dx, a * dl
                 d = np.append(dx, dl)
                 x = x + dx
                 lam = lam + dl
@@ -904,6 +925,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         t, sign = _tangent_and_det_sign(ev, previous)
         return t, sign, None
 
+    admissible = getattr(problem, "admissible_fraction", None)
+    restart = getattr(problem, "restart_requested", None)
     tangent, det, lu = tangent_at(start.evaluation, None)
     if direction < 0:
         tangent = (-tangent[0], -tangent[1])
@@ -920,6 +943,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
             ds = min(ds, settings.max_lam_step / abs(tl))
         ds = min(ds, settings.max_step)
         while True:
+            if admissible is not None:  # the problem may admit only part of the step (contact)
+                ds *= max(admissible(x, lam, ds * tx, ds * tl), SMALLEST_FRACTION)
             xp, lp = x + ds * tx, lam + ds * tl
             step = ds  # the step along the tangent: t . (new point - last point)
             if quadratic and last_tangent is not None:
@@ -949,6 +974,10 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
                 else:
                     reason = f"tangent turned by {angle:.3f} rad"
             ds *= 0.5
+            if restart is not None and restart():
+                return finish(Status.STEP_TOO_SMALL,
+                              f"the problem asked to restart near {parameter_name} = {lam:.6g} (s = {s:.6g}); "
+                              f"last failure: {reason}")
             if ds < settings.min_step:
                 return finish(Status.STEP_TOO_SMALL,
                               f"step size fell below {settings.min_step:g} near {parameter_name} = {lam:.6g} "

@@ -300,3 +300,70 @@ def test_faster_regrowth_takes_fewer_steps_past_a_pothole():
 def test_bad_regrowth(value):
     with pytest.raises(ValueError, match="step_regrowth"):
         ContinuationSettings(step_regrowth=value)
+
+
+class Wall:
+    """R = x - lam (the branch x = lam), with a wall at x = 0.8 the problem admits no
+    update through: ``admissible_fraction`` lets an update close at most half the distance
+    left to the wall. Records every x evaluated."""
+
+    wall = 0.8
+
+    def __init__(self):
+        self.seen = []
+
+    def evaluate(self, X, lam):
+        self.seen.append(float(X[0]))
+        return Evaluation(np.array([X[0] - lam]), np.array([[1.0]]), np.array([-1.0]))
+
+    def admissible_fraction(self, x, lam, dx, dlam):
+        if dx[0] <= 0.0:
+            return 1.0
+        return min(1.0, 0.5 * (self.wall - x[0]) / dx[0])
+
+
+def test_an_admissible_fraction_keeps_every_update_short_of_the_wall():
+    """The predictor and every Newton update are scaled by the problem's fraction: no
+    evaluated point reaches the wall, and the path creeps up to it with ever shorter
+    steps (until its step budget runs out), every point converged."""
+    pb = Wall()
+    br = continue_branch(pb, np.array([0.0]), 0.0, 1.0, ContinuationSettings(max_steps=40))
+    assert br.status is Status.MAX_STEPS  # its steps shrink towards the wall
+    assert max(pb.seen) < Wall.wall
+    assert Wall.wall - 0.05 < br.lam[-1] < Wall.wall
+    assert np.allclose(br.x[:, 0], br.lam, atol=1e-10)
+    # fixed-parameter Newton too: from 0 towards x = 1 its first update stops half-way to
+    # the wall (0.4), the second half-way again (0.6)
+    for iterations, x in ((1, 0.4), (2, 0.6)):
+        out = newton(pb, np.array([0.0]), 1.0, max_iterations=iterations)
+        assert not out.converged and out.x[0] == pytest.approx(x, rel=1e-14)
+
+
+class Renumbered(Blowup):
+    """Blowup, asking its caller to restart once it has failed."""
+
+    def __init__(self):
+        self.failed = False
+        self.calls = 0
+
+    def evaluate(self, X, lam):
+        self.calls += 1
+        ev = super().evaluate(X, lam)
+        self.failed = self.failed or not np.all(np.isfinite(ev.residual))
+        return ev
+
+    def restart_requested(self):
+        return self.failed
+
+
+def test_a_restart_request_ends_the_run_at_the_first_failure():
+    """A problem that asks for a restart after a failed step ends the run there, with the
+    converged part kept, instead of halving the step to its minimum (which Blowup, without
+    the request, does: about 20 more evaluations)."""
+    pb = Renumbered()
+    br = continue_branch(pb, np.array([0.0]), 0.0, 1.0)
+    assert br.status is Status.STEP_TOO_SMALL and "restart" in br.message
+    assert br.lam.max() <= 0.5 and np.allclose(br.x[:, 0], br.lam)
+    plain = continue_branch(Blowup(), np.array([0.0]), 0.0, 1.0)
+    assert br.evaluations < plain.evaluations - 10
+    assert len(br) < len(plain)
