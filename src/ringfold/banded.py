@@ -25,7 +25,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order", "load_kernels"]
+__all__ = ["BAND_LIMIT", "CHOLESKY_LIMIT", "BandedLU", "bandwidth", "folded_order", "load_kernels", "narrowest_order"]
 
 #: Widest band (sub- or super-diagonals) factored here; a banded LU costs
 #: ``~2 n kl (kl + ku)`` flops, which beyond this loses to a sparse LU that skips the
@@ -76,6 +76,86 @@ def _bandwidth(indptr, indices, position):
             elif -d > ku:
                 ku = -d
     return kl, ku
+
+
+def narrowest_order(indptr: np.ndarray, indices: np.ndarray, starts: np.ndarray, rows: np.ndarray,
+                    cols: np.ndarray) -> tuple[np.ndarray, int]:
+    """The reverse Cuthill-McKee numbering of the graph ``(indptr, indices)`` (CSR,
+    symmetric, ``n`` nodes) started from each node of ``starts`` in turn, that gives the
+    edges ``(rows, cols)`` (the couplings that count, a superset of the graph's) the
+    smallest bandwidth: ``(order, band)``, ``order[i]`` the node at position ``i``.
+
+    Cuthill-McKee visits the graph breadth first and numbers each node's unvisited
+    neighbours by increasing degree; the band is set by the widest level. Its usual start,
+    a pseudo-peripheral node, can be a poor one: on a ring whose strands touch at two
+    places (four strands between two junctions) a start in the middle of a strand makes
+    levels six strands wide, a start at a junction four. A component not reached from the
+    start is numbered from its first node on.
+    """
+    indptr = np.asarray(indptr, dtype=np.int64)
+    indices = np.asarray(indices, dtype=np.int64)
+    order, band = _narrowest_order(indptr, indices, np.asarray(starts, dtype=np.int64),
+                                   np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64))
+    return order, int(band)
+
+
+@numba.njit(cache=True)
+def _narrowest_order(indptr, indices, starts, rows, cols):
+    n = indptr.shape[0] - 1
+    degree = np.empty(n, dtype=np.int64)
+    for v in range(n):
+        degree[v] = indptr[v + 1] - indptr[v]
+    order = np.empty(n, dtype=np.int64)
+    best = np.arange(n)
+    best_band = n + 1
+    seen = np.zeros(n, dtype=np.bool_)
+    new = np.empty(n, dtype=np.int64)
+    pos = np.empty(n, dtype=np.int64)
+    for start in starts:
+        seen[:] = False
+        count = 0
+        s = start
+        while count < n:
+            while seen[s]:
+                s = s + 1 if s + 1 < n else 0
+            order[count] = s
+            seen[s] = True
+            head = count
+            count += 1
+            while head < count:
+                v = order[head]
+                head += 1
+                m = 0
+                for p in range(indptr[v], indptr[v + 1]):
+                    w = indices[p]
+                    if not seen[w]:
+                        seen[w] = True
+                        new[m] = w
+                        m += 1
+                for a in range(1, m):  # insertion sort by (degree, node): few neighbours
+                    w = new[a]
+                    b = a - 1
+                    while b >= 0 and (degree[new[b]] > degree[w] or (degree[new[b]] == degree[w] and new[b] > w)):
+                        new[b + 1] = new[b]
+                        b -= 1
+                    new[b + 1] = w
+                for a in range(m):
+                    order[count] = new[a]
+                    count += 1
+        for i in range(n):  # reversed
+            pos[order[i]] = n - 1 - i
+        band = 0
+        for e in range(rows.shape[0]):
+            d = pos[rows[e]] - pos[cols[e]]
+            if d < 0:
+                d = -d
+            if d > band:
+                band = d
+        if band < best_band:
+            best_band = band
+            for i in range(n):
+                best[i] = order[n - 1 - i]
+    return best, best_band
 
 
 @numba.njit(cache=True)

@@ -149,3 +149,39 @@ def test_wide_symmetric_bands_get_cholesky_or_nothing():
     x = np.linalg.solve(B, b)
     assert np.linalg.norm(lu.solve(b) - x) <= 1e-12 * np.linalg.cond(B) * np.linalg.norm(x)
     assert BandedLU.factor(J, shift=eig[2] + 1e-3, symmetric=True) is None
+
+
+def _ring_graph(N, chords=()):
+    j = np.arange(N)
+    rows = np.concatenate([j, [a for a, _ in chords]]).astype(np.int64)
+    cols = np.concatenate([(j + 1) % N, [b for _, b in chords]]).astype(np.int64)
+    g = scipy.sparse.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(N, N)).tocsr()
+    return (g + g.T).tocsr(), rows, cols
+
+
+def _band(order, rows, cols):
+    pos = np.empty(len(order), dtype=np.int64)
+    pos[order] = np.arange(len(order))
+    return int(np.abs(pos[rows] - pos[cols]).max())
+
+
+def test_cuthill_mckee_from_the_best_start_numbers_a_ring_and_a_touching_ring_narrowly():
+    """A cycle numbered breadth first from any node has band 2 (its minimum). A ring
+    touching itself at two places, (0, 48) and (24, 72) of 96 nodes, is four strands
+    between two junctions: from a junction every level holds one node of each strand
+    (band 4); from the middle of a strand, six strands meet two levels apart (band 6);
+    scipy's pseudo-peripheral start gives 5. The returned order is a permutation whose
+    band is the one reported."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    from ringfold.banded import narrowest_order
+
+    g, rows, cols = _ring_graph(96)
+    order, band = narrowest_order(g.indptr, g.indices, np.array([5]), rows, cols)
+    assert band == 2 and _band(order, rows, cols) == 2
+    g, rows, cols = _ring_graph(96, [(0, 48), (24, 72)])
+    assert narrowest_order(g.indptr, g.indices, np.array([12]), rows, cols)[1] == 6
+    assert narrowest_order(g.indptr, g.indices, np.array([0]), rows, cols)[1] == 4
+    order, band = narrowest_order(g.indptr, g.indices, np.arange(0, 96, 12), rows, cols)
+    assert band == 4 and np.array_equal(np.sort(order), np.arange(96)) and _band(order, rows, cols) == 4
+    assert _band(reverse_cuthill_mckee(g, symmetric_mode=True), rows, cols) == 5
