@@ -273,6 +273,45 @@ def test_a_straight_motion_through_a_strand_is_caught():
     assert not model.crosses(X0, X2)
 
 
+@pytest.mark.parametrize("start, end, expected", [
+    (3.0, 0.5, 0.6),   # outside the barrier (gap 2): stops at its edge, 1.5 t: (3 - 1.5) / 2.5
+    (1.2, 0.7, 0.2),   # inside it (gap 0.2): stops at half the gap, 1.1 t: (1.2 - 1.1) / 0.5
+    (1.2, 2.0, 1.0),   # moving apart: the whole update
+])
+def test_an_update_towards_a_strand_stops_where_the_barrier_allows(start, end, expected):
+    """Conservative advancement of an update that moves strand B straight at strand A,
+    side by side (contact distance t): the fraction of the update at which the centreline
+    distance first reaches ``t (1 + min(width, gap / 2))`` (width 0.5), found to within
+    1 % of the way from the start to that target and never beyond it."""
+    model = _model()
+    X0, Q0 = _strands((0.0, start * T_BAR, 0.0))
+    X1, _ = _strands((0.0, end * T_BAR, 0.0))
+    pairs = np.array([(j, k) for j in range(5) for k in range(6, 11)], dtype=np.int64)
+    tau = C.closing_fraction(X0, Q0, X1, pairs, np.ones(len(pairs)), model.prm)
+    if expected == 1.0:
+        assert tau == 1.0
+        return
+    gap = start - 1.0
+    target = 1.0 + min(model.geometry.width, model.prm[C._CLOSE] * gap)
+    assert target == pytest.approx((start - expected * (start - end)), rel=1e-12)  # the case's arithmetic
+    slack = 0.01 * (start - target) / abs(start - end)
+    assert expected - slack <= tau <= expected
+    # the stopped configuration is at least as far apart as the target
+    Xs = X0 + tau * (X1 - X0)
+    gaps, _, _ = C.pair_gaps(Xs, Q0, pairs, np.ones(len(pairs)), model.prm)
+    assert gaps.min() >= target - 1.0 - 1e-12
+
+
+def test_an_update_sliding_along_a_strand_is_admitted_whole():
+    """A strand that slides along its neighbour at a constant distance (inside the barrier)
+    closes no gap: the whole update is admitted, however long."""
+    model = _model()
+    X0, Q0 = _strands((0.0, 1.2 * T_BAR, 0.0))
+    X1, _ = _strands((0.0, 1.2 * T_BAR, 0.0), slide=0.02)
+    pairs = np.array([(j, k) for j in range(5) for k in range(6, 11)], dtype=np.int64)
+    assert C.closing_fraction(X0, Q0, X1, pairs, np.ones(len(pairs)), model.prm) == 1.0
+
+
 def _factors_by_lookup(model, pairs):
     """The factors' rule as stated: the smallest factor of the close pairs' keys in the
     3 x 3 cells round the pair's cells ``(cj, ck)`` or round ``(ck, cj)``, cut below

@@ -156,12 +156,21 @@ FACTOR_SPREAD = 0.05
 #: within ``(1 + VERLET_SKIN)`` times it are kept and searched again only after some
 #: midpoint has moved by half that margin.
 VERLET_SKIN = 1.0
+#: A Verlet list built for a reach more than this many times the one asked for is rebuilt.
+VERLET_OVERSIZE = 2.0
+#: Conservative-advancement iterations of :func:`closing_fraction` before it samples the
+#: rest of a slow pair's motion at this many points.
+ADVANCE_ITERATIONS = 16
+ADVANCE_SAMPLES = 16
+#: A pair inside the barrier may close to this fraction of its true gap in one update
+#: (:func:`closing_fraction`).
+CLOSING = 0.5
 #: Centrelines closer than this fraction of the in-plane contact distance count as crossing.
 CROSSING_FRACTION = 0.05
 
 # parameter vector of the kernels
-_IH, _IT, _POW, _WIDTH, _KAPPA, _XLO, _C0, _C1, _PMIN = range(9)
-_NPRM = 9
+_IH, _IT, _POW, _WIDTH, _KAPPA, _XLO, _C0, _C1, _PMIN, _CLOSE = range(10)
+_NPRM = 10
 
 # the 12 dot products z: A = a.a, B = a.b, C = b.b, Wa = w.a, Wb = w.b, W = w.w,
 # aA = a.eA, bA = b.eA, wA = w.eA, aB = a.eB, bB = b.eB, wB = w.eB
@@ -852,10 +861,8 @@ def pair_gaps(X, Q, pairs, factor, prm):
     gap = np.full(m, np.inf)
     stack = np.zeros(m)
     par = np.zeros((m, 2))
-    e = np.empty(3)
+    work = np.empty(12)
     Jd = np.empty((3, 4))
-    nv = np.empty(3)
-    u = np.empty(2)
     for n in range(m):
         f = factor[n]
         if f <= 0.0:
@@ -864,21 +871,29 @@ def pair_gaps(X, Q, pairs, factor, prm):
         jn = j + 1 if j + 1 < N else 0
         kn = k + 1 if k + 1 < N else 0
         s, r, dd = segment_closest_points(X[j], X[jn], X[k], X[kn])
-        d = math.sqrt(dd)
         par[n, 0], par[n, 1] = s, r
-        if d == 0.0:
-            gap[n] = -1.0
-            continue
-        for c in range(3):
-            nv[c] = X[k, c] + r * (X[kn, c] - X[k, c]) - X[j, c] - s * (X[jn, c] - X[j, c])
-        sh = 0.0
-        for side in range(2):
-            _e1(Q[j] if side == 0 else Q[k], e, Jd)
-            u[side] = (nv[0] * e[0] + nv[1] * e[1] + nv[2] * e[2]) / (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) ** 0.5
-            sh += 0.5 * u[side] * u[side] / dd
-        gap[n] = _gap_value(dd, u[0], u[1], prm, 1.0 / f)
-        stack[n] = sh
+        gap[n], stack[n] = _segment_gap(X, Q, j, jn, k, kn, s, r, dd, f, prm, work, Jd)
     return gap, stack, par
+
+
+@njit(cache=True)
+def _segment_gap(X, Q, j, jn, k, kn, s, r, dd, f, prm, work, Jd):
+    """True relative gap and out-of-plane share of edges ``j`` and ``k`` (of
+    :func:`pair_gaps`), from their closest parameters ``s, r`` and squared distance ``dd``;
+    ``work`` is scratch (12,), ``Jd`` (3, 4)."""
+    if dd == 0.0:
+        return -1.0, 0.0
+    e = work[0:3]
+    nv = work[3:6]
+    u = work[6:8]
+    for c in range(3):
+        nv[c] = X[k, c] + r * (X[kn, c] - X[k, c]) - X[j, c] - s * (X[jn, c] - X[j, c])
+    sh = 0.0
+    for side in range(2):
+        _e1(Q[j] if side == 0 else Q[k], e, Jd)
+        u[side] = (nv[0] * e[0] + nv[1] * e[1] + nv[2] * e[2]) / (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) ** 0.5
+        sh += 0.5 * u[side] * u[side] / dd
+    return _gap_value(dd, u[0], u[1], prm, 1.0 / f), sh
 
 
 @njit(cache=True)
@@ -917,6 +932,103 @@ def motion_crosses(X0, X1, pairs, eps):
                 break
             tau = min(1.0, tau + (d - 0.5 * eps) / bound)
     return False
+
+
+@njit(cache=True)
+def closing_fraction(X0, Q0, X1, pairs, factor, prm):
+    """Largest ``tau`` in [0, 1] such that along the straight-line motion ``X0 -> X1`` no
+    pair's centreline distance falls below its target: ``D (1 + min(width, CLOSING gap))``
+    for a pair at the true relative gap ``gap > 0`` (:func:`pair_gaps`; ``D = d0 / (1 +
+    gap)`` its contact distance along its current separation ``d0``; ``CLOSING`` =
+    :data:`CLOSING`), half ``d0`` for a pair already closer than ``D``. ``Q0``: the frames
+    at the start. A pair outside the barrier may reach its edge, one inside it may close by
+    half its gap.
+
+    Conservative advancement, as in :func:`motion_crosses` (each step the distance less
+    the target over twice the pair's largest node move, which bounds its closing speed);
+    a pair stops the motion where its distance is within 1 % of the way from ``d0`` down
+    to its target. A pair that slides along another closes far slower than that bound:
+    after :data:`ADVANCE_ITERATIONS` steps the rest of its motion is sampled instead
+    (:data:`ADVANCE_SAMPLES` points, then bisection to the first one below the target).
+    A pair whose nodes move too little to reach the largest target a pair of its factor
+    can have, ``f (1 + width)`` times the larger contact distance, is skipped before its
+    gap is computed."""
+    N = X0.shape[0]
+    width = prm[_WIDTH]
+    largest = min(prm[_IH], prm[_IT]) ** -0.5  # the larger contact distance
+    p0 = np.empty(3)
+    p1 = np.empty(3)
+    q0 = np.empty(3)
+    q1 = np.empty(3)
+    work = np.empty(12)
+    Jd = np.empty((3, 4))
+    tau_max = 1.0
+    moves = np.empty(N)
+    for i in range(N):
+        dx = X1[i, 0] - X0[i, 0]
+        dy = X1[i, 1] - X0[i, 1]
+        dz = X1[i, 2] - X0[i, 2]
+        moves[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    for n in range(pairs.shape[0]):
+        f = factor[n]
+        if f <= 0.0:
+            continue
+        j, k = pairs[n, 0], pairs[n, 1]
+        jn = j + 1 if j + 1 < N else 0
+        kn = k + 1 if k + 1 < N else 0
+        bound = 2.0 * max(max(moves[j], moves[jn]), max(moves[k], moves[kn]))
+        if bound == 0.0:
+            continue
+        s, r, dd = segment_closest_points(X0[j], X0[jn], X0[k], X0[kn])
+        d0 = math.sqrt(dd)
+        if d0 - bound * tau_max >= f * (1.0 + width) * largest:
+            continue  # cannot reach any target before the motion is stopped anyway
+        g0, _ = _segment_gap(X0, Q0, j, jn, k, kn, s, r, dd, f, prm, work, Jd)
+        if g0 > 0.0:
+            target = d0 / (1.0 + g0) * (1.0 + min(width, prm[_CLOSE] * g0))
+        else:
+            target = 0.5 * d0
+        if d0 - bound * tau_max >= target:
+            continue
+        close = 0.01 * (d0 - target)
+        tau = 0.0
+        for _ in range(ADVANCE_ITERATIONS):
+            d = _distance_at(X0, X1, j, jn, k, kn, tau, p0, p1, q0, q1)
+            if d - target <= close:
+                tau_max = min(tau_max, tau)
+                break
+            tau += (d - target) / bound
+            if tau >= tau_max:
+                break
+        else:
+            # advancing slowly: the pair slides along itself, closing far slower than the
+            # bound assumes; sample the rest of the motion and bisect to its first sample
+            # below the target (not conservative between samples: the crossing check is)
+            lo = tau
+            for i in range(1, ADVANCE_SAMPLES + 1):
+                hi = tau + (tau_max - tau) * i / ADVANCE_SAMPLES
+                if _distance_at(X0, X1, j, jn, k, kn, hi, p0, p1, q0, q1) < target:
+                    for _ in range(20):
+                        mid = 0.5 * (lo + hi)
+                        if _distance_at(X0, X1, j, jn, k, kn, mid, p0, p1, q0, q1) < target:
+                            hi = mid
+                        else:
+                            lo = mid
+                    tau_max = lo
+                    break
+                lo = hi
+    return tau_max
+
+
+@njit(cache=True)
+def _distance_at(X0, X1, j, jn, k, kn, tau, p0, p1, q0, q1):
+    """Distance of edges ``j`` and ``k`` at ``X0 + tau (X1 - X0)`` (``p0 .. q1`` scratch)."""
+    for c in range(3):
+        p0[c] = X0[j, c] + tau * (X1[j, c] - X0[j, c])
+        p1[c] = X0[jn, c] + tau * (X1[jn, c] - X0[jn, c])
+        q0[c] = X0[k, c] + tau * (X1[k, c] - X0[k, c])
+        q1[c] = X0[kn, c] + tau * (X1[kn, c] - X0[kn, c])
+    return math.sqrt(segment_closest_points(p0, p1, q0, q1)[2])
 
 
 @njit(cache=True)
@@ -1022,6 +1134,7 @@ class SelfContact:
         prm[_C0] = math.sin(phi0) ** 2
         prm[_C1] = math.sin(2.0 * phi0) ** 2
         prm[_PMIN] = (1e-3 * g.smallest) ** 2
+        prm[_CLOSE] = CLOSING
         self.prm = prm
         #: half-length of the window transitions round every node (the same on both sides)
         self.window = WINDOW * np.minimum(self.ell, np.roll(self.ell, 1))
@@ -1093,11 +1206,13 @@ class SelfContact:
         ``(1 + VERLET_SKIN) radius`` of the configuration it was built for, reused while
         no midpoint has moved by more than half the reach's margin (a pair within
         ``radius`` now was then within ``radius`` plus twice the largest move), so the
-        answer is the same as a fresh search's.
+        answer is the same as a fresh search's; rebuilt when it was built for more than
+        :data:`VERLET_OVERSIZE` times the reach now asked for (a list built for one long
+        step would otherwise be filtered, pair by pair, at every short one).
         """
         X = np.ascontiguousarray(X)  # one compiled verlet_pairs for views and copies alike
         cached = self._verlet.get(list_name) if list_name is not None else None
-        if cached is not None and cached[2] == min_arc:
+        if cached is not None and cached[2] == min_arc and cached[1] <= VERLET_OVERSIZE * radius * (1.0 + VERLET_SKIN):
             mid_ref, reach, _, pairs = cached
             near, complete = verlet_pairs(X, mid_ref, reach, radius, pairs)
             if complete:
@@ -1170,6 +1285,23 @@ class SelfContact:
     def gaps(self, X: np.ndarray, Q: np.ndarray, pairs: np.ndarray, factor: np.ndarray):
         """:func:`pair_gaps`: true relative gaps, out-of-plane share, closest parameters."""
         return pair_gaps(X, Q, pairs, factor, self.prm)
+
+    def admissible_fraction(self, X0: np.ndarray, Q0: np.ndarray, X1: np.ndarray) -> float:
+        """The largest fraction of the straight-line motion ``X0 -> X1`` (frames ``Q0`` at
+        its start) that brings no pair closer than :func:`closing_fraction` allows: a pair
+        outside the barrier may reach its edge, one inside it may close by half its gap."""
+        move = float(np.max(np.linalg.norm(X1 - X0, axis=1)))
+        if move == 0.0:
+            return 1.0
+        g = self.geometry
+        reach = (1.0 + g.width) * g.largest + self.ell_max + 2.0 * move
+        if reach <= self.radius:  # a short move (a Newton update): the candidates suffice
+            pairs = self.candidates(X0)
+        else:
+            pairs = self._pairs_within(X0, reach, self.exclusion, "advance")
+        if not len(pairs):
+            return 1.0
+        return float(closing_fraction(X0, Q0, X1, pairs, self.factors(pairs), self.prm))
 
     def crosses(self, X0: np.ndarray, X1: np.ndarray) -> bool:
         """Whether moving straight from ``X0`` to ``X1`` makes two strands pass through

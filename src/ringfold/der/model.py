@@ -50,7 +50,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from ..banded import CHOLESKY_LIMIT, bandwidth, folded_order
+from ..banded import CHOLESKY_LIMIT, bandwidth, folded_order, narrowest_order
 from ..continuation import Evaluation
 from ..geometry import Ring
 from ..loads import Displacement, Rotation, check_loads, default_loads
@@ -83,6 +83,10 @@ REORDER_MARGIN = 0.01
 #: residual above which :mod:`ringfold.der.solve` drops a path point
 #: (``RESIDUAL_LIMIT``), so that every kept point was checked.
 CROSSING_CHECK_RESIDUAL = 1e-3
+
+#: Start nodes, evenly spread along the ring, from which the renumbering tries
+#: Cuthill-McKee (besides the nodes of the contact pairs).
+ORDER_STARTS = 64
 
 #: Active contact pairs whose blocks lie more than this many blocks apart in the
 #: numbering (and further than every near pair when it was last renumbered, its
@@ -626,6 +630,25 @@ class DiscreteRingProblem:
         S.band_symmetric = True  # the contact energy's Hessian is symmetric too
         return S
 
+    def restart_requested(self) -> bool:
+        """Whether a failed step asked for the edges to be renumbered while watched: the
+        continuation then ends the piece at once (its status ``STEP_TOO_SMALL``) instead of
+        halving the step down to its minimum, and :mod:`ringfold.der.solve` renumbers."""
+        return self.watch and self.reorder_requested
+
+    def admissible_fraction(self, u: np.ndarray, theta: float, du: np.ndarray, dtheta: float) -> float:
+        """The largest fraction of the update ``(du, dtheta)`` from ``(u, theta)`` after which
+        no pair of strands has closed further than the contact's conservative advancement
+        allows (:meth:`ringfold.der.contact.SelfContact.admissible_fraction`); 1 without
+        contact or while unguarded. The continuation scales its predictor and Newton
+        updates with it, so that neither jumps through the barrier into a strand."""
+        if self.contact is None or not self.guard:
+            return 1.0
+        Z0 = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
+        Z1 = self.full_vector(u + du, theta + dtheta).reshape(self.N, K.BLOCK)
+        return self.contact.admissible_fraction(np.ascontiguousarray(Z0[:, :3]), np.ascontiguousarray(Z0[:, 3:]),
+                                                np.ascontiguousarray(Z1[:, :3]))
+
     def _pressed_inside(self, X: np.ndarray, Q: np.ndarray) -> bool:
         """Whether an active pair is closer than its contact distance (true gap below 0):
         the barrier's finite extension carrying a load no contact can, such as a prescribed
@@ -703,7 +726,12 @@ class DiscreteRingProblem:
 
         Reverse Cuthill-McKee on the graph of the ring's neighbours plus the pairs of
         :meth:`_reorder_pairs`: strands in contact end up close in the numbering, so the
-        LU's fill stays within a band a few strands wide.
+        LU's fill stays within a band a few strands wide. Started from scipy's
+        pseudo-peripheral node and from :data:`ORDER_STARTS` nodes along the ring and as
+        many nodes of the pairs (:func:`ringfold.banded.narrowest_order`), the numbering
+        narrowest for the blocks that every candidate pair couples is kept: the straight
+        hexagon's pressed corners, at 240 nodes, then give a Hessian band of 38 and 51
+        instead of 54 and 69 (48 and 90 instead of 62 and 93 at 960).
         """
         canonical = self.to_canonical(u)
         X = self.full_vector(u, theta).reshape(self.N, K.BLOCK)[:, :3]
@@ -722,12 +750,25 @@ class DiscreteRingProblem:
         graph = scipy.sparse.coo_matrix((np.ones(len(r)), (r, c)), shape=(N, N)).tocsr()
         graph = (graph + graph.T).tocsr()
         order = scipy.sparse.csgraph.reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
-        self._set_block_order(order)
-        pos = self._block_pos
-        self.bandwidth = int(max(np.abs(pos[r] - pos[c]).max(), 1))
         if self.contact is not None:  # the reference: every candidate pair of this configuration
             near = self.contact.candidates(X)
             near = near[self.contact.factors(near) > 0.0]
+        if len(pairs):
+            # the band that counts: the blocks every candidate pair couples, besides the ring's
+            rn = np.concatenate([a[0]] + [(near[:, 0] + dj) % N for dj in (0, 1) for _ in (0, 1)])
+            cn = np.concatenate([a[1]] + [(near[:, 1] + dk) % N for _ in (0, 1) for dk in (0, 1)])
+            pos = np.empty(N, dtype=np.int64)
+            pos[order] = np.arange(N)
+            touching = np.unique(pairs)
+            touching = touching[np.linspace(0, len(touching) - 1, min(len(touching), ORDER_STARTS)).astype(np.int64)]
+            starts = np.unique(np.concatenate([np.arange(0, N, max(1, N // ORDER_STARTS)), touching]))
+            other, band = narrowest_order(graph.indptr, graph.indices, starts, rn, cn)
+            if band < int(np.abs(pos[rn] - pos[cn]).max()):
+                order = other
+        self._set_block_order(order)
+        pos = self._block_pos
+        self.bandwidth = int(max(np.abs(pos[r] - pos[c]).max(), 1))
+        if self.contact is not None:
             self.cutwidth = self._cutwidth(near) if len(near) else 0
             self.span = self._span(near) if len(near) else 0
         self.reorder_requested = False
