@@ -5,7 +5,10 @@ whose spawned workers (a) are killed by the kernel when the process that started
 dies, even by ``SIGKILL`` (Linux ``prctl(PR_SET_PDEATHSIG)``; elsewhere a watchdog thread
 that exits when the parent is gone), and (b) ignore ``SIGINT``, so that Ctrl-C, which the
 terminal sends to the whole process group, reaches only the parent; the parent then calls
-:func:`stop_pool`, which terminates the workers instead of waiting for their folds.
+:func:`stop_pool`, which terminates the workers instead of waiting for their folds; and (c)
+run their BLAS and OpenMP libraries with one thread each (the pool's workers are the
+parallelism: on two cores, two workers with two BLAS threads each made the banded
+factorisations of a contact fold about five times slower).
 """
 
 from __future__ import annotations
@@ -25,8 +28,26 @@ __all__ = ["process_pool", "stop_pool"]
 _PR_SET_PDEATHSIG = 1
 
 
+#: The variables that size the thread pools of OpenBLAS, OpenMP and MKL when they load.
+ONE_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _one_blas_thread() -> None:
+    """One thread for the numerical libraries of this process: by the environment for
+    those not loaded yet, by ``threadpoolctl`` for those already loaded (a parent script
+    that imported numpy is imported again by a spawned worker before its initializer)."""
+    for var in ONE_THREAD_VARIABLES:
+        os.environ[var] = "1"
+    if "numpy" in sys.modules:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+
+
 def _die_with_parent(parent: int) -> None:
-    """Worker initializer: follow the parent's death, leave Ctrl-C to the parent."""
+    """Worker initializer: follow the parent's death, leave Ctrl-C to the parent, run the
+    numerical libraries single-threaded."""
+    _one_blas_thread()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
