@@ -641,13 +641,22 @@ class DiscreteRingProblem:
         no pair of strands has closed further than the contact's conservative advancement
         allows (:meth:`ringfold.der.contact.SelfContact.admissible_fraction`); 1 without
         contact or while unguarded. The continuation scales its predictor and Newton
-        updates with it, so that neither jumps through the barrier into a strand."""
+        updates with it, so that neither jumps through the barrier into a strand. Where the
+        prescribed positions' own motion is what closes the pair (a displacement load
+        pushing a strand into another), the refusal is recorded (:attr:`pressed_at`) for
+        the path's final message, as that of a point pressed inside the contact distance."""
         if self.contact is None or not self.guard:
             return 1.0
         Z0 = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
+        X0, Q0 = np.ascontiguousarray(Z0[:, :3]), np.ascontiguousarray(Z0[:, 3:])
         Z1 = self.full_vector(u + du, theta + dtheta).reshape(self.N, K.BLOCK)
-        return self.contact.admissible_fraction(np.ascontiguousarray(Z0[:, :3]), np.ascontiguousarray(Z0[:, 3:]),
-                                                np.ascontiguousarray(Z1[:, :3]))
+        fraction = self.contact.admissible_fraction(X0, Q0, np.ascontiguousarray(Z1[:, :3]))
+        if fraction < 1.0 and dtheta != 0.0:
+            # does the loading's own motion (prescribed positions) press strands together?
+            X_load = np.ascontiguousarray(self.full_vector(u, theta + dtheta).reshape(self.N, K.BLOCK)[:, :3])
+            if not np.array_equal(X_load, X0) and self.contact.admissible_fraction(X0, Q0, X_load) < 1.0:
+                self.pressed_at = theta
+        return fraction
 
     def _pressed_inside(self, X: np.ndarray, Q: np.ndarray) -> bool:
         """Whether an active pair is closer than its contact distance (true gap below 0):

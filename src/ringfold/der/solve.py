@@ -449,9 +449,11 @@ def _follow_with_contact(problem: DiscreteRingProblem, guess: np.ndarray, theta_
             status, message = Status.MAX_STEPS, f"the path was cut into more than {MAX_PIECES} pieces"
     finally:
         problem.guard = problem.watch = False
+    if status is None and pieces and pieces[-1][0].status is not Status.COMPLETED:
+        status, message = pieces[-1][0].status, pieces[-1][0].message  # the last piece failed
     if status is not None and status is not Status.COMPLETED and problem.pressed_at is not None:
-        message = (f"{message}; the loading presses strands into each other there (closer than their contact "
-                   f"distance, last refused at {parameter} = {problem.pressed_at:.6g}): the contact "
+        message = (f"{message}; the loading presses strands into each other there (it would bring them closer "
+                   f"than their contact distance; last refused at {parameter} = {problem.pressed_at:.6g}): the contact "
                    "blocks it, as it would block a prescribed displacement that pushes one strand into another")
     problem.natural_ordering()
     return _joined(pieces, problem, status, message), renumberings
