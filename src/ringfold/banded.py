@@ -78,12 +78,12 @@ def _bandwidth(indptr, indices, position):
     return kl, ku
 
 
-def narrowest_order(indptr: np.ndarray, indices: np.ndarray, starts: np.ndarray, rows: np.ndarray,
-                    cols: np.ndarray) -> tuple[np.ndarray, int]:
+def narrowest_order(indptr: np.ndarray, indices: np.ndarray, starts: np.ndarray, couplings) -> tuple[np.ndarray, int]:
     """The reverse Cuthill-McKee numbering of the graph ``(indptr, indices)`` (CSR,
     symmetric, ``n`` nodes) started from each node of ``starts`` in turn, that gives the
-    edges ``(rows, cols)`` (the couplings that count, a superset of the graph's) the
-    smallest bandwidth: ``(order, band)``, ``order[i]`` the node at position ``i``.
+    pattern ``couplings`` (``(indptr, indices)`` of the couplings that count, a superset of
+    the graph's) the smallest bandwidth, :func:`bandwidth`'s larger side: ``(order,
+    band)``, ``order[i]`` the node at position ``i``.
 
     Cuthill-McKee visits the graph breadth first and numbers each node's unvisited
     neighbours by increasing degree; the band is set by the widest level. Its usual start,
@@ -95,12 +95,12 @@ def narrowest_order(indptr: np.ndarray, indices: np.ndarray, starts: np.ndarray,
     indptr = np.asarray(indptr, dtype=np.int64)
     indices = np.asarray(indices, dtype=np.int64)
     order, band = _narrowest_order(indptr, indices, np.asarray(starts, dtype=np.int64),
-                                   np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64))
+                                   np.asarray(couplings[0], dtype=np.int64), np.asarray(couplings[1], dtype=np.int64))
     return order, int(band)
 
 
 @numba.njit(cache=True)
-def _narrowest_order(indptr, indices, starts, rows, cols):
+def _narrowest_order(indptr, indices, starts, c_indptr, c_indices):
     n = indptr.shape[0] - 1
     degree = np.empty(n, dtype=np.int64)
     for v in range(n):
@@ -144,13 +144,8 @@ def _narrowest_order(indptr, indices, starts, rows, cols):
                     count += 1
         for i in range(n):  # reversed
             pos[order[i]] = n - 1 - i
-        band = 0
-        for e in range(rows.shape[0]):
-            d = pos[rows[e]] - pos[cols[e]]
-            if d < 0:
-                d = -d
-            if d > band:
-                band = d
+        kl, ku = _bandwidth(c_indptr, c_indices, pos)
+        band = max(kl, ku)
         if band < best_band:
             best_band = band
             for i in range(n):

@@ -152,11 +152,13 @@ def test_wide_symmetric_bands_get_cholesky_or_nothing():
 
 
 def _ring_graph(N, chords=()):
+    """The graph of a ring of N nodes plus chords, symmetric CSR, and its edges (rows, cols)."""
     j = np.arange(N)
     rows = np.concatenate([j, [a for a, _ in chords]]).astype(np.int64)
     cols = np.concatenate([(j + 1) % N, [b for _, b in chords]]).astype(np.int64)
     g = scipy.sparse.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(N, N)).tocsr()
-    return (g + g.T).tocsr(), rows, cols
+    g = (g + g.T).tocsr()
+    return g, (g.indptr, g.indices), rows, cols
 
 
 def _band(order, rows, cols):
@@ -176,12 +178,12 @@ def test_cuthill_mckee_from_the_best_start_numbers_a_ring_and_a_touching_ring_na
 
     from ringfold.banded import narrowest_order
 
-    g, rows, cols = _ring_graph(96)
-    order, band = narrowest_order(g.indptr, g.indices, np.array([5]), rows, cols)
+    g, pattern, rows, cols = _ring_graph(96)
+    order, band = narrowest_order(g.indptr, g.indices, np.array([5]), pattern)
     assert band == 2 and _band(order, rows, cols) == 2
-    g, rows, cols = _ring_graph(96, [(0, 48), (24, 72)])
-    assert narrowest_order(g.indptr, g.indices, np.array([12]), rows, cols)[1] == 6
-    assert narrowest_order(g.indptr, g.indices, np.array([0]), rows, cols)[1] == 4
-    order, band = narrowest_order(g.indptr, g.indices, np.arange(0, 96, 12), rows, cols)
+    g, pattern, rows, cols = _ring_graph(96, [(0, 48), (24, 72)])
+    assert narrowest_order(g.indptr, g.indices, np.array([12]), pattern)[1] == 6
+    assert narrowest_order(g.indptr, g.indices, np.array([0]), pattern)[1] == 4
+    order, band = narrowest_order(g.indptr, g.indices, np.arange(0, 96, 12), pattern)
     assert band == 4 and np.array_equal(np.sort(order), np.arange(96)) and _band(order, rows, cols) == 4
     assert _band(reverse_cuthill_mckee(g, symmetric_mode=True), rows, cols) == 5

@@ -292,7 +292,7 @@ def test_an_update_towards_a_strand_stops_where_the_barrier_allows(start, end, e
         assert tau == 1.0
         return
     gap = start - 1.0
-    target = 1.0 + min(model.geometry.width, model.prm[C._CLOSE] * gap)
+    target = 1.0 + min(model.geometry.width, C.CLOSING * gap)
     assert target == pytest.approx((start - expected * (start - end)), rel=1e-12)  # the case's arithmetic
     slack = 0.01 * (start - target) / abs(start - end)
     assert expected - slack <= tau <= expected

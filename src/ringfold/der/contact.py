@@ -169,8 +169,8 @@ CLOSING = 0.5
 CROSSING_FRACTION = 0.05
 
 # parameter vector of the kernels
-_IH, _IT, _POW, _WIDTH, _KAPPA, _XLO, _C0, _C1, _PMIN, _CLOSE = range(10)
-_NPRM = 10
+_IH, _IT, _POW, _WIDTH, _KAPPA, _XLO, _C0, _C1, _PMIN = range(9)
+_NPRM = 9
 
 # the 12 dot products z: A = a.a, B = a.b, C = b.b, Wa = w.a, Wb = w.b, W = w.w,
 # aA = a.eA, bA = b.eA, wA = w.eA, aB = a.eB, bB = b.eB, wB = w.eB
@@ -708,6 +708,14 @@ def _pair_dofs(j, jn, k, kn, dofs):
 
 
 @njit(cache=True)
+def _pair_ends(pairs, n, N):
+    """Edges ``j, k`` of pair ``n`` and the nodes after them, ``jn, kn`` (edge ``i`` runs
+    from node ``i`` to ``i + 1``, the last one back to node 0)."""
+    j, k = pairs[n, 0], pairs[n, 1]
+    return j, j + 1 if j + 1 < N else 0, k, k + 1 if k + 1 < N else 0
+
+
+@njit(cache=True)
 def contact_values(X, Q, pairs, factor, wdelta, wedge, prm, PL):
     """Per candidate pair: energy, active flag, invalid flag and smallest primitive ratio
     ``|Delta| / (f D)`` (values only; ``factor`` is ``f`` per pair, 0 for left-out pairs;
@@ -729,9 +737,7 @@ def contact_values(X, Q, pairs, factor, wdelta, wedge, prm, PL):
         f = factor[n]
         if f <= 0.0:
             continue
-        j, k = pairs[n, 0], pairs[n, 1]
-        jn = j + 1 if j + 1 < N else 0
-        kn = k + 1 if k + 1 < N else 0
+        j, jn, k, kn = _pair_ends(pairs, n, N)
         _pair_vectors(X, Q, j, jn, k, kn, vec, J)
         _dots(vec, z)
         wd[0, 0], wd[0, 1], wd[1, 0], wd[1, 1] = wdelta[j, 0], wdelta[j, 1], wdelta[k, 0], wdelta[k, 1]
@@ -786,9 +792,7 @@ def contact_assemble(X, Q, pairs, factor, wdelta, wedge, prm, PL, free, dfix, gr
         f = factor[n]
         if f <= 0.0:
             continue
-        j, k = pairs[n, 0], pairs[n, 1]
-        jn = j + 1 if j + 1 < N else 0
-        kn = k + 1 if k + 1 < N else 0
+        j, jn, k, kn = _pair_ends(pairs, n, N)
         _pair_vectors(X, Q, j, jn, k, kn, vec, J)
         _dots(vec, z)
         wd[0, 0], wd[0, 1], wd[1, 0], wd[1, 1] = wdelta[j, 0], wdelta[j, 1], wdelta[k, 0], wdelta[k, 1]
@@ -867,9 +871,7 @@ def pair_gaps(X, Q, pairs, factor, prm):
         f = factor[n]
         if f <= 0.0:
             continue
-        j, k = pairs[n, 0], pairs[n, 1]
-        jn = j + 1 if j + 1 < N else 0
-        kn = k + 1 if k + 1 < N else 0
+        j, jn, k, kn = _pair_ends(pairs, n, N)
         s, r, dd = segment_closest_points(X[j], X[jn], X[k], X[kn])
         par[n, 0], par[n, 1] = s, r
         gap[n], stack[n] = _segment_gap(X, Q, j, jn, k, kn, s, r, dd, f, prm, work, Jd)
@@ -907,9 +909,7 @@ def motion_crosses(X0, X1, pairs, eps):
     q0 = np.empty(3)
     q1 = np.empty(3)
     for n in range(pairs.shape[0]):
-        j, k = pairs[n, 0], pairs[n, 1]
-        jn = j + 1 if j + 1 < N else 0
-        kn = k + 1 if k + 1 < N else 0
+        j, jn, k, kn = _pair_ends(pairs, n, N)
         vmax = 0.0
         for node in (j, jn, k, kn):
             dx = X1[node, 0] - X0[node, 0]
@@ -919,13 +919,7 @@ def motion_crosses(X0, X1, pairs, eps):
         bound = 2.0 * vmax
         tau = 0.0
         for _ in range(100000):
-            for c in range(3):
-                p0[c] = X0[j, c] + tau * (X1[j, c] - X0[j, c])
-                p1[c] = X0[jn, c] + tau * (X1[jn, c] - X0[jn, c])
-                q0[c] = X0[k, c] + tau * (X1[k, c] - X0[k, c])
-                q1[c] = X0[kn, c] + tau * (X1[kn, c] - X0[kn, c])
-            _, _, dd = segment_closest_points(p0, p1, q0, q1)
-            d = math.sqrt(dd)
+            d = _distance_at(X0, X1, j, jn, k, kn, tau, p0, p1, q0, q1)
             if d < eps:
                 return True
             if tau >= 1.0 or bound == 0.0:
@@ -973,9 +967,7 @@ def closing_fraction(X0, Q0, X1, pairs, factor, prm):
         f = factor[n]
         if f <= 0.0:
             continue
-        j, k = pairs[n, 0], pairs[n, 1]
-        jn = j + 1 if j + 1 < N else 0
-        kn = k + 1 if k + 1 < N else 0
+        j, jn, k, kn = _pair_ends(pairs, n, N)
         bound = 2.0 * max(max(moves[j], moves[jn]), max(moves[k], moves[kn]))
         if bound == 0.0:
             continue
@@ -985,7 +977,7 @@ def closing_fraction(X0, Q0, X1, pairs, factor, prm):
             continue  # cannot reach any target before the motion is stopped anyway
         g0, _ = _segment_gap(X0, Q0, j, jn, k, kn, s, r, dd, f, prm, work, Jd)
         if g0 > 0.0:
-            target = d0 / (1.0 + g0) * (1.0 + min(width, prm[_CLOSE] * g0))
+            target = d0 / (1.0 + g0) * (1.0 + min(width, CLOSING * g0))
         else:
             target = 0.5 * d0
         if d0 - bound * tau_max >= target:
@@ -1134,7 +1126,6 @@ class SelfContact:
         prm[_C0] = math.sin(phi0) ** 2
         prm[_C1] = math.sin(2.0 * phi0) ** 2
         prm[_PMIN] = (1e-3 * g.smallest) ** 2
-        prm[_CLOSE] = CLOSING
         self.prm = prm
         #: half-length of the window transitions round every node (the same on both sides)
         self.window = WINDOW * np.minimum(self.ell, np.roll(self.ell, 1))

@@ -766,13 +766,15 @@ class DiscreteRingProblem:
             # the band that counts: the blocks every candidate pair couples, besides the ring's
             rn = np.concatenate([a[0]] + [(near[:, 0] + dj) % N for dj in (0, 1) for _ in (0, 1)])
             cn = np.concatenate([a[1]] + [(near[:, 1] + dk) % N for _ in (0, 1) for dk in (0, 1)])
+            couplings = scipy.sparse.coo_matrix((np.ones(len(rn)), (rn, cn)), shape=(N, N)).tocsr()
+            couplings = (couplings.indptr, couplings.indices)
             pos = np.empty(N, dtype=np.int64)
             pos[order] = np.arange(N)
             touching = np.unique(pairs)
             touching = touching[np.linspace(0, len(touching) - 1, min(len(touching), ORDER_STARTS)).astype(np.int64)]
             starts = np.unique(np.concatenate([np.arange(0, N, max(1, N // ORDER_STARTS)), touching]))
-            other, band = narrowest_order(graph.indptr, graph.indices, starts, rn, cn)
-            if band < int(np.abs(pos[rn] - pos[cn]).max()):
+            other, band = narrowest_order(graph.indptr, graph.indices, starts, couplings)
+            if band < max(bandwidth(*couplings, pos)):
                 order = other
         self._set_block_order(order)
         pos = self._block_pos
