@@ -95,7 +95,7 @@ def narrowest_order(indptr: np.ndarray, indices: np.ndarray, starts: np.ndarray,
     indptr = np.asarray(indptr, dtype=np.int64)
     indices = np.asarray(indices, dtype=np.int64)
     order, band = _narrowest_order(indptr, indices, np.asarray(starts, dtype=np.int64),
-                                   np.asarray(couplings[0], dtype=np.int64), np.asarray(couplings[1], dtype=np.int64))
+                                   np.asarray(couplings[0]), np.asarray(couplings[1]))  # as bandwidth() gets them
     return order, int(band)
 
 
