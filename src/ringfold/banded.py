@@ -157,12 +157,16 @@ def _narrowest_order(indptr, indices, starts, c_indptr, c_indices):
 def _fill_band(indptr, indices, data, position, kl, ku, shift, ab):
     """LAPACK band storage (``ab[kl + ku + i - j, j] = A[i, j]``) of the renumbered
     ``A - shift I``; duplicates are summed. Rows ``kl`` on are zeroed first (``dgbtrf``
-    needs none of the first ``kl`` rows, its room for the fill of row interchanges)."""
+    needs none of the first ``kl`` rows, its room for the fill of row interchanges). Each
+    column is zeroed where it is filled, down its contiguous (Fortran) storage: a whole-array
+    assignment walks ``ab`` row by row, across its columns, at about three times the cost."""
     n = indptr.shape[0] - 1
-    ab[kl:, :] = 0.0
     diag = kl + ku
+    rows = ab.shape[0]
     for j in range(n):
         pj = position[j]
+        for i in range(kl, rows):
+            ab[i, pj] = 0.0
         for k in range(indptr[j], indptr[j + 1]):
             ab[diag + position[indices[k]] - pj, pj] += data[k]
         ab[diag, pj] -= shift
@@ -172,11 +176,13 @@ def _fill_band(indptr, indices, data, position, kl, ku, shift, ab):
 def _fill_lower_band(indptr, indices, data, position, kd, shift, ab):
     """LAPACK symmetric band storage, lower (``ab[i - j, j] = A[i, j]`` for ``j <= i <=
     j + kd``), of the renumbered ``A - shift I`` from the entries on and below its
-    diagonal; duplicates are summed, the rest is zero."""
+    diagonal; duplicates are summed, the rest is zero (each column zeroed where it is filled,
+    as in :func:`_fill_band`)."""
     n = indptr.shape[0] - 1
-    ab[:, :] = 0.0
     for j in range(n):
         pj = position[j]
+        for i in range(kd + 1):
+            ab[i, pj] = 0.0
         for k in range(indptr[j], indptr[j + 1]):
             d = position[indices[k]] - pj
             if d >= 0:

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 import scipy.sparse
+import scipy.spatial
 
 from ringfold import (
     Loading,
@@ -235,9 +236,63 @@ def test_the_contact_hessian_joins_the_rings_on_a_cached_pattern(contact_folds):
     assert pairs[first] != pairs[-1]  # two different active sets
 
 
+def test_the_sweep_finds_every_pair_and_only_those():
+    """``box_pairs`` (sweep and prune) against brute force over all pairs: the same sorted
+    pairs for random boxes of mixed sizes, and, with a reach, the midpoint pairs within it
+    that scipy's KD-tree finds, with the ring filters (more than two edges and the
+    exclusion arc apart) applied to both."""
+    rng = np.random.default_rng(7)
+    N = 300
+    ell = rng.uniform(0.5, 1.5, N) * 2 * math.pi / N
+    s_end = np.cumsum(ell)
+    s_mid, length = s_end - 0.5 * ell, float(s_end[-1])
+    min_arc = 0.05
+    j, k = np.triu_indices(N, 1)
+    ds = np.abs(s_mid[k] - s_mid[j])
+    ring_ok = (np.minimum(k - j, N - (k - j)) > 2) & (np.minimum(ds, length - ds) - 0.5 * (ell[j] + ell[k]) >= min_arc)
+    centre = rng.uniform(-1.0, 1.0, (N, 3))
+    half = rng.uniform(0.0, 0.02, (N, 3)) * np.where(rng.random((N, 1)) < 0.05, 20.0, 1.0)  # a few long boxes
+    lo, hi = centre - half, centre + half
+    overlap = np.all((lo[k] <= hi[j]) & (lo[j] <= hi[k]), axis=1)
+    expected = np.stack([j, k], axis=1)[overlap & ring_ok]
+    got = C.box_pairs(lo, hi, s_mid, ell, length, min_arc, centre, 0.0)
+    assert len(expected) > 50 and np.array_equal(got, expected)
+    reach = 0.15
+    tree = scipy.spatial.cKDTree(centre).query_pairs(reach, output_type="ndarray")
+    tree = np.sort(tree, axis=1)
+    within = np.zeros((N, N), dtype=bool)
+    within[tree[:, 0], tree[:, 1]] = True
+    expected = np.stack([j, k], axis=1)[within[j, k] & ring_ok]
+    got = C.box_pairs(centre - 0.5 * reach, centre + 0.5 * reach, s_mid, ell, length, min_arc, centre, reach)
+    assert len(expected) > 50 and np.array_equal(got, expected)
+
+
+def test_swept_boxes_hold_every_pair_the_motion_brings_close():
+    """``SelfContact._swept_pairs``: every pair whose edges come within ``2 pad`` at some
+    point of a straight-line motion (sampled finely, distances by the segments' closest
+    points) is among the pairs whose padded swept boxes overlap."""
+    pb = _problem(PolygonRing(6, 0.0), nodes=120)
+    c = pb.contact
+    Z = pb.full_vector(pb.deployed_guess(), 0.0).reshape(pb.N, -1)
+    X0 = np.ascontiguousarray(Z[:, :3])
+    rng = np.random.default_rng(11)
+    X1 = X0 + 0.1 * rng.standard_normal(X0.shape)
+    pad = 0.03
+    swept = {tuple(p) for p in c._swept_pairs(X0, X1, pad)}
+    close = set()
+    for jj, kk in c._swept_pairs(X0, X1, 1.0):  # a superset to sample from: pads of 1 R0
+        for tau in np.linspace(0.0, 1.0, 41):
+            X = X0 + tau * (X1 - X0)
+            d2 = C.segment_closest_points(X[jj], X[(jj + 1) % pb.N], X[kk], X[(kk + 1) % pb.N])[2]
+            if d2 <= (2 * pad) ** 2:
+                close.add((int(jj), int(kk)))
+                break
+    assert len(close) > 20 and close <= swept
+
+
 def test_verlet_lists_give_what_a_fresh_search_gives():
     """Candidate pairs from a Verlet list (kept while no midpoint moved by more than half
-    the margin, rebuilt past it) equal a fresh KD-tree search's, for small and large moves."""
+    the margin, rebuilt past it) equal a fresh search's, for small and large moves."""
     ring = PolygonRing(6, 0.0)
     pb = _problem(ring, nodes=120)
     c = pb.contact

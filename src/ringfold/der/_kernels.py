@@ -227,3 +227,17 @@ def sum_into_pattern(inverse, vals, nnz, m):
     for k in range(nnz):
         out[inverse[k]] += vals[k]
     return out
+
+
+@njit(cache=True)
+def sum_into_union(to_union, vals, elastic_map, elastic_values, m):
+    """The ``m`` values of the union of the ring's and the contact's Hessian patterns: the
+    contact triplets ``vals`` summed in order at ``to_union``, then the ring's values
+    ``elastic_values`` added at ``elastic_map`` (distinct positions); the arithmetic of
+    ``bincount`` followed by a fancy-index sum, in one pass each."""
+    out = np.zeros(m)
+    for k in range(to_union.shape[0]):
+        out[to_union[k]] += vals[k]
+    for k in range(elastic_map.shape[0]):
+        out[elastic_map[k]] += elastic_values[k]
+    return out

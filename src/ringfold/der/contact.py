@@ -1054,6 +1054,66 @@ def verlet_pairs(X, mid_ref, reach, radius, pairs):
     return pairs[keep], True
 
 
+@njit(cache=True)
+def box_pairs(lo, hi, s_mid, ell, length, min_arc, mid, reach):
+    """Edge pairs ``(j, k)``, ``j < k``, sorted, whose boxes ``[lo, hi]`` (N, 3) overlap,
+    more than two edges and ``min_arc`` (between their nearest ends, along the ring of
+    length ``length``; ``s_mid`` the edges' arc-length midpoints, ``ell`` their lengths)
+    apart, and, for ``reach > 0``, with midpoints ``mid`` within ``reach`` of each other.
+
+    Sweep and prune: the boxes sorted by their low ``x``, each compared with those that
+    start before it ends, O(N log N) plus the overlapping pairs (a KD-tree's work with no
+    Python round trip, and for boxes of any size: an edge's swept box can be long where
+    the rest of the ring barely moves)."""
+    N = lo.shape[0]
+    order = np.argsort(lo[:, 0])
+    reach2 = reach * reach
+    cap = 4 * N
+    found = np.empty((cap, 2), dtype=np.int64)
+    m = 0
+    for a in range(N):
+        i = order[a]
+        for b in range(a + 1, N):
+            k = order[b]
+            if lo[k, 0] > hi[i, 0]:
+                break
+            if lo[k, 1] > hi[i, 1] or lo[i, 1] > hi[k, 1] or lo[k, 2] > hi[i, 2] or lo[i, 2] > hi[k, 2]:
+                continue
+            j, kk = min(i, k), max(i, k)
+            steps = min(kk - j, N - (kk - j))
+            if steps <= 2:
+                continue
+            ds = abs(s_mid[kk] - s_mid[j])
+            if min(ds, length - ds) - 0.5 * (ell[j] + ell[kk]) < min_arc:
+                continue
+            if reach > 0.0:
+                d2 = 0.0
+                for c in range(3):
+                    d = mid[j, c] - mid[kk, c]
+                    d2 += d * d
+                if d2 > reach2:
+                    continue
+            if m == cap:
+                bigger = np.empty((2 * cap, 2), dtype=np.int64)
+                for n in range(m):  # loops, not a slice assignment: numba compiles those slowly
+                    bigger[n, 0] = found[n, 0]
+                    bigger[n, 1] = found[n, 1]
+                found = bigger
+                cap *= 2
+            found[m, 0] = j
+            found[m, 1] = kk
+            m += 1
+    key = np.empty(m, dtype=np.int64)
+    for n in range(m):
+        key[n] = found[n, 0] * N + found[n, 1]
+    ranked = np.argsort(key)
+    out = np.empty((m, 2), dtype=np.int64)
+    for n in range(m):
+        out[n, 0] = found[ranked[n], 0]
+        out[n, 1] = found[ranked[n], 1]
+    return out
+
+
 # --- the model -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ContactGeometry:
@@ -1210,18 +1270,8 @@ class SelfContact:
                 return near
         mid = 0.5 * (X + np.roll(X, -1, axis=0))
         reach = radius * (1.0 + VERLET_SKIN) if list_name is not None else radius
-        pairs = cKDTree(mid).query_pairs(reach, output_type="ndarray")
-        if not len(pairs):
-            pairs = np.zeros((0, 2), dtype=np.int64)
-        else:
-            pairs = np.sort(pairs, axis=1).astype(np.int64)
-            j, k = pairs[:, 0], pairs[:, 1]
-            steps = np.minimum(k - j, self.N - (k - j))
-            ds = np.abs(self.s_mid[k] - self.s_mid[j])
-            arc = np.minimum(ds, self.length - ds) - 0.5 * (self.ell[j] + self.ell[k])
-            keep = (steps > 2) & (arc >= min_arc)
-            pairs = pairs[keep]
-            pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+        pairs = box_pairs(mid - 0.5 * reach, mid + 0.5 * reach, self.s_mid, self.ell, self.length, float(min_arc),
+                          mid, float(reach))
         if list_name is None:
             return pairs
         self._verlet[list_name] = (mid.copy(), reach, min_arc, pairs)
@@ -1288,18 +1338,27 @@ class SelfContact:
         reach = (1.0 + g.width) * g.largest + self.ell_max + 2.0 * move
         if reach <= self.radius:  # a short move (a Newton update): the candidates suffice
             pairs = self.candidates(X0)
-        else:
-            pairs = self._pairs_within(X0, reach, self.exclusion, "advance")
+        else:  # the pairs whose swept boxes come within the barrier's reach of each other
+            pairs = self._swept_pairs(X0, X1, 0.5 * (1.0 + g.width) * g.largest)
         if not len(pairs):
             return 1.0
         return float(closing_fraction(X0, Q0, X1, pairs, self.factors(pairs), self.prm))
+
+    def _swept_pairs(self, X0: np.ndarray, X1: np.ndarray, pad: float) -> np.ndarray:
+        """Edge pairs (sorted, ``j < k``, not neighbours) whose boxes round the straight-line
+        motion ``X0 -> X1``, each padded by ``pad``, overlap: every pair whose edges come
+        within ``2 pad`` of each other somewhere along the motion (an edge stays in the box
+        of its ends' start and end points)."""
+        X0n, X1n = np.roll(X0, -1, axis=0), np.roll(X1, -1, axis=0)
+        lo = np.minimum(np.minimum(X0, X0n), np.minimum(X1, X1n)) - pad
+        hi = np.maximum(np.maximum(X0, X0n), np.maximum(X1, X1n)) + pad
+        return box_pairs(lo, hi, self.s_mid, self.ell, self.length, float(self.exclusion), lo, 0.0)
 
     def crosses(self, X0: np.ndarray, X1: np.ndarray) -> bool:
         """Whether moving straight from ``X0`` to ``X1`` makes two strands pass through
         each other (their centrelines within 5 % of the in-plane contact distance)."""
         eps = CROSSING_FRACTION * self.geometry.smallest
-        move = float(np.max(np.linalg.norm(X1 - X0, axis=1)))
-        pairs = self._pairs_within(X0, self.ell_max + 2.0 * move + eps, self.exclusion, "crossing")
+        pairs = self._swept_pairs(X0, X1, 0.5 * eps)
         if not len(pairs):
             return False
         pairs = pairs[self.factors(pairs) > 0.0]

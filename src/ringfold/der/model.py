@@ -621,8 +621,7 @@ class DiscreteRingProblem:
                       np.searchsorted(union, elastic), u_indices, u_indptr, band_order, width)
             self._union = cached
         _, to_union, _, elastic_map, indices, indptr, band_order, width = cached
-        data = np.bincount(to_union, weights=vals, minlength=len(indices))
-        data[elastic_map] += elastic_values
+        data = K.sum_into_union(to_union, vals, elastic_map, elastic_values, len(indices))
         S = scipy.sparse.csc_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
         if band_order is not None:  # the banded LU checks whether contact keeps it narrow
             S.band_order = band_order
