@@ -157,6 +157,13 @@ class ContinuationSettings:
         step taken (after cuts). The default 0.5 changes nothing; 1 regrows the steps
         faster, for a stiff problem whose Newton needs about the same few iterations from
         any predictor however close (the full ring's).
+    regrowth_limit
+        Above 2 (the default, which changes nothing): while the step is below
+        :data:`REGROWTH_BELOW` times the largest one and Newton needed fewer iterations
+        than its target, the step is scaled by ``max_tangent_angle / angle`` (the turn of
+        the tangent over it; at least 1/2, at most this limit) instead. Round a sharp
+        corner of the path (where a contact sets in) the steps are cut to its radius; its
+        Newton effort says nothing about how fast they may grow past it, the tangent does.
     max_steps
         Hard limit on accepted steps.
     corrector
@@ -196,6 +203,7 @@ class ContinuationSettings:
     predictor: str = "auto"
     max_chord_iterations: int = 10
     step_regrowth: float = 0.5
+    regrowth_limit: float = 2.0
 
     def __post_init__(self) -> None:
         if self.corrector not in _CORRECTORS:
@@ -206,7 +214,7 @@ class ContinuationSettings:
             raise ValueError(f"ContinuationSettings.max_chord_iterations must be >= 1, got "
                              f"{self.max_chord_iterations!r}")
         for name in ("initial_step", "min_step", "max_step", "max_lam_step", "max_tangent_angle", "tolerance",
-                     "step_tolerance", "step_regrowth"):
+                     "step_tolerance", "step_regrowth", "regrowth_limit"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContinuationSettings.{name} must be positive, got {value!r}")
@@ -1014,9 +1022,13 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
         largest = max(largest, step)
         exponent = settings.step_regrowth if ds < REGROWTH_BELOW * largest else 0.5
         factor = (target / max(out.iterations, 1)) ** exponent
+        growth = 2.0
+        if ds < REGROWTH_BELOW * largest and out.iterations < target and settings.regrowth_limit > 2.0:
+            # regrowing after cuts, Newton below its target: the tangent's turning decides
+            factor, growth = settings.max_tangent_angle / max(angle, 1e-300), settings.regrowth_limit
         if angle > settings.max_tangent_angle:
             factor = min(factor, settings.max_tangent_angle / angle)
-        ds *= min(2.0, max(0.5, factor))
+        ds *= min(growth, max(0.5, factor))
     return finish(Status.MAX_STEPS, f"stopped after {settings.max_steps} steps at {parameter_name} = {lam:.6g}")
 
 

@@ -1,5 +1,6 @@
 """The continuation engine on toy problems with known folds (no rods involved)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -294,6 +295,58 @@ def test_faster_regrowth_takes_fewer_steps_past_a_pothole():
                                                                                          step_regrowth=e))
         n[e] = int(np.sum(br.lam >= 0.6))
     assert n[1.0] < n[0.5]
+
+
+class Corner:
+    """R = x - sqrt((lam - 1/2)^2 + eps^2): two straight lines joined by a corner of radius
+    ``eps``, where the tangent turns by pi / 2 within a few ``eps`` of arclength, as a
+    full-ring path does where a contact sets in. The angle rule cuts the steps there."""
+
+    eps = 1e-3
+
+    def evaluate(self, X, lam):
+        q = math.sqrt((lam - 0.5) ** 2 + self.eps ** 2)
+        return Evaluation(np.array([X[0] - q]), np.array([[1.0]]), np.array([-(lam - 0.5) / q]))
+
+
+def test_a_regrowth_limit_lets_the_tangent_set_the_step_while_regrowing():
+    """With ``regrowth_limit`` above 2, a step below ``REGROWTH_BELOW`` times the largest
+    one, whose Newton needed fewer iterations than its target, is scaled by
+    ``max_tangent_angle / angle`` (the turn it made; at most the limit, at least 1/2);
+    elsewhere, and by default, the Newton effort sets it (at most 2). Round the corner the
+    path then needs fewer points and turns less per step."""
+    from ringfold.continuation import REGROWTH_BELOW
+
+    base = ContinuationSettings(target_iterations=4, max_lam_step=0.04, max_tangent_angle=0.15)
+    points, turn = {}, {}
+    for limit in (2.0, 8.0):
+        br = continue_branch(Corner(), np.array([0.5]), 0.0, 1.0, dataclasses.replace(base, regrowth_limit=limit))
+        assert br.status is Status.COMPLETED
+        t = np.column_stack([br.tangent_x, br.tangent_lam])
+        angle = np.arccos(np.clip(np.sum(t[1:] * t[:-1], axis=1), -1.0, 1.0))
+        ds = np.diff(br.s)
+        largest = np.maximum.accumulate(ds)
+        k = np.arange(len(ds) - 1)
+        ratio = ds[k + 1] / ds[k]
+        its = np.maximum(br.iterations[k + 1], 1)
+        low = (ds[k] < REGROWTH_BELOW * largest[k]) & (its < base.target_iterations)
+        by_angle = base.max_tangent_angle / angle[k]
+        newton = (base.target_iterations / its) ** base.step_regrowth
+        expected = np.where(low & (limit > 2.0), np.minimum(limit, by_angle),
+                            np.minimum(2.0, np.where(angle[k] > base.max_tangent_angle,
+                                                     np.minimum(newton, by_angle), newton)))
+        expected = np.maximum(0.5, expected)
+        # the planned step, capped by max_lam_step (with the tangent it starts from) and
+        # max_step, and halved m times if refused: ratio = planned / 2^m
+        cap = np.minimum(base.max_lam_step / np.abs(br.tangent_lam[k + 1]), base.max_step) / ds[k]
+        planned = np.minimum(expected, cap)
+        inner = br.lam[k + 2] < 1.0  # not the landing step
+        halvings = np.log2(planned[inner] / ratio[inner])
+        assert halvings == pytest.approx(np.round(halvings), abs=1e-9) and halvings.min() > -1e-9
+        assert (low[inner] & (np.round(halvings) == 0) & (expected[inner] < cap[inner])).sum() >= 5
+        points[limit], turn[limit] = len(br.lam), angle.max()
+        assert turn[limit] <= 2 * base.max_tangent_angle
+    assert points[8.0] < points[2.0] and turn[8.0] < turn[2.0]
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, math.nan])

@@ -579,8 +579,10 @@ def test_double_layer_rings_do_not_pass_through_themselves(contact_folds, sides,
     barrier's reach from the start (their offset is below h almost everywhere, so their
     contact distance is reduced to keep the deployed ring stress-free, and left out where
     they pass through each other); along the path no other pair closes beyond it
-    (measured min gaps: square +0.28, up to theta = 1.05 where the path stops at a branch
-    point; hexagon +0.03, to pi)."""
+    (measured at 120 nodes per layer: the square's path climbs through branch points to a
+    fold at theta = 1.566, turns back and stops at theta = 1.33, where the loading presses
+    two strands into contact: min gap +7e-14, touching; the hexagon's reaches pi with min
+    gap +0.03)."""
     ring = CoiledPolygonRing(sides, 2, c)
     result = contact_folds(ring)
     check_path_invariants(result, residual_tol=1e-3, frame_tol=1e-3)

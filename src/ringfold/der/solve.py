@@ -78,10 +78,12 @@ __all__ = ["DEFAULT_CONTINUATION", "lowest_eigenvalues", "solve"]
 #: predictor's stretching residual), so steps cut short regrow in proportion to the
 #: iterations saved (``step_regrowth = 1``): after a contact's onset cut them to 1e-4,
 #: in about 14 steps instead of 28. (Everywhere, that exponent made the double-layer
-#: square's path at c = 1 erratic: it stopped at theta = 2.01.)
+#: square's path at c = 1 erratic: it stopped at theta = 2.01.) Past such a corner the
+#: tangent's turning sets how fast they regrow, up to 8x per step (``regrowth_limit``):
+#: the contact fold of the straight hexagon takes 140 points instead of 167.
 DEFAULT_CONTINUATION = ContinuationSettings(tolerance=1e-7, step_tolerance=1e-10, target_iterations=5,
                                             max_iterations=12, max_tangent_angle=0.3, max_step=5.0,
-                                            step_regrowth=1.0)
+                                            step_regrowth=1.0, regrowth_limit=8.0)
 
 
 #: Restarts of a contact path for renumbering its edges before it is given up, and
@@ -419,6 +421,8 @@ def _follow_with_contact(problem: DiscreteRingProblem, guess: np.ndarray, theta_
                 i = len(branch) - 1  # past the difficult stretch: normal steps again
                 pieces.append((branch, numbering, i + 1))
                 careful = 0
+                if branch.tangent_lam[i] * sense < 0.0:  # it went round a fold: go on the way it goes
+                    sense = -sense
             elif branch.status is Status.TURNED_BACK and (lam0 > 0.0 or sense < 0) and len(branch) > 1:
                 i = len(branch) - 1
                 pieces.append((branch, numbering, i + 1))
