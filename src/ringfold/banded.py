@@ -17,10 +17,18 @@ of that matrix does the arithmetic a sparse LU would, without its bookkeeping, a
 linear in ``n``. (A numba transcription of ``dgbtf2``/``dgbtrs`` measured the same speed
 at bandwidths of ten to twenty, so LAPACK's own routines are used.)
 
+A symmetric positive definite matrix whose band is wide only in places (a ring pinched
+by contact: 30-35 diagonals along most of the numbering, 50-90 at the pinches) is
+factored in segments of rows, each by ``dpbtrf`` at its own bandwidth, coupled through
+small dense blocks (:func:`_segmented_cholesky`); a numba envelope Cholesky with a
+ninth of the flops was measured slower than LAPACK's blocked banded one at these sizes.
+
 The module imports no ``scipy.sparse``; it reads the CSC arrays directly.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -38,6 +46,19 @@ BAND_LIMIT = 48
 #: wide banded LU. Measured on the contact Hessians of the folding hexagon (bands of
 #: 50-70 after renumbering): 0.8 ms against 3-10 ms for SuperLU at 1669 unknowns.
 CHOLESKY_LIMIT = 96
+
+#: A symmetric matrix whose band is at least this wide is factored in segments of rows,
+#: each at its own bandwidth (:func:`_segmented_cholesky`), where the cost model below
+#: says that saves :data:`SEGMENT_GAIN`: a ring pinched by contact has a band of 30-35
+#: along most of its numbering and of 50-90 at the pinches. Cost model (fitted to
+#: ``dpbtrf`` on this project's Hessians, 1669-6709 unknowns): a row of bandwidth ``k``
+#: costs ``ROW_COST + k^2``, a segment ``SEGMENT_COST`` more (its calls, coupling block
+#: and fill); narrower segments lose LAPACK's blocking (below 32 diagonals ``dpbtrf``
+#: runs unblocked), which is why narrow bands stay whole.
+SEGMENT_MIN_BAND = 64
+SEGMENT_GAIN = 1.25
+ROW_COST = 800
+SEGMENT_COST = 1_300_000
 
 
 def folded_order(blocks: int, block: int = 1) -> np.ndarray:
@@ -191,6 +212,105 @@ def _fill_lower_band(indptr, indices, data, position, kd, shift, ab):
 
 
 @numba.njit(cache=True)
+def _row_reach(indptr, indices, position):
+    """How far each row of the renumbered symmetric pattern reaches left of the diagonal:
+    ``i - first[i]``, ``first[i]`` its first column with an entry."""
+    n = indptr.shape[0] - 1
+    reach = np.zeros(n, dtype=np.int64)
+    for j in range(n):
+        pj = position[j]
+        for k in range(indptr[j], indptr[j + 1]):
+            d = position[indices[k]] - pj
+            if d > reach[pj + d]:
+                reach[pj + d] = d
+    return reach
+
+
+@numba.njit(cache=True)
+def _fill_lower_segment(indptr, indices, data, position, unknown, r0, r1, kd, shift, ab):
+    """:func:`_fill_lower_band` of the diagonal block ``[r0, r1)`` (renumbered positions;
+    ``unknown`` the inverse of ``position``) of ``A - shift I``: ``ab[i - j, j - r0] = A[i, j]``."""
+    for c in range(r1 - r0):
+        for i in range(kd + 1):
+            ab[i, c] = 0.0
+    for pj in range(r0, r1):
+        j = unknown[pj]
+        for k in range(indptr[j], indptr[j + 1]):
+            pi = position[indices[k]]
+            if pi >= pj and pi < r1:
+                ab[pi - pj, pj - r0] += data[k]
+        ab[0, pj - r0] -= shift
+
+
+@numba.njit(cache=True)
+def _coupling_block(indptr, indices, data, position, unknown, r, m, w, out):
+    """``out[a, b] = A[r + a, r - w + b]`` (renumbered positions), the rows ``[r, r + m)`` of
+    a segment that reach back into the ``w`` columns before it."""
+    for a in range(m):
+        for b in range(w):
+            out[a, b] = 0.0
+    for pj in range(r - w, r):
+        j = unknown[pj]
+        for k in range(indptr[j], indptr[j + 1]):
+            pi = position[indices[k]]
+            if pi >= r and pi < r + m:
+                out[pi - r, pj - (r - w)] += data[k]
+
+
+@numba.njit(cache=True)
+def _trailing_factor(c, kd, w, out):
+    """The trailing ``w x w`` block of the lower band factor ``c`` (``c[i - j, j] = L[i, j]``,
+    bandwidth ``kd``), dense, in ``out``."""
+    n = c.shape[1]
+    o = n - w
+    for a in range(w):
+        for b in range(w):
+            d = a - b
+            out[a, b] = c[d, o + b] if 0 <= d <= kd else 0.0
+
+
+@numba.njit(cache=True)
+def _subtract_lower(ab, update):
+    """``ab[i - j, j] -= update[i, j]`` for ``j <= i`` (a leading block's update, within the band)."""
+    m = update.shape[0]
+    for j in range(m):
+        for i in range(j, m):
+            ab[i - j, j] -= update[i, j]
+
+
+def _segments(reach: np.ndarray, kd: int) -> tuple[list[tuple[int, int, int]], float]:
+    """Consecutive segments ``(r0, r1, band)`` of the rows for the segmented Cholesky, and
+    their cost (see :data:`SEGMENT_COST`): chunks of at least ``max(2 kd, 128)`` rows (each
+    at least as long as any row reaches back, so a row reaches into the previous segment
+    only), grouped into the runs of least total cost (dynamic programming over the
+    chunks)."""
+    n = len(reach)
+    size = max(2 * kd, 128)
+    bounds = list(range(0, n, size)) + [n]
+    if len(bounds) > 2 and bounds[-1] - bounds[-2] < size:  # no short last chunk
+        bounds.pop(-2)
+    bands = np.maximum.reduceat(reach, bounds[:-1]).tolist()
+    chunks = len(bands)
+    best = [0.0] + [math.inf] * chunks  # best[c]: least cost of the first c chunks
+    start = [0] * (chunks + 1)
+    for c in range(1, chunks + 1):
+        band = 0
+        for a in range(c - 1, -1, -1):  # the last run: chunks a .. c - 1
+            band = max(band, bands[a])
+            cost = best[a] + (bounds[c] - bounds[a]) * (ROW_COST + band ** 2) + SEGMENT_COST
+            if cost < best[c]:
+                best[c], start[c] = cost, a
+    out = []
+    c = chunks
+    while c > 0:
+        a = start[c]
+        out.append((bounds[a], bounds[c], max(bands[a:c])))
+        c = a
+    out.reverse()
+    return out, float(best[chunks])
+
+
+@numba.njit(cache=True)
 def _det_sign(lu, kl, ku, piv):
     n = lu.shape[1]
     sign = 1
@@ -205,6 +325,66 @@ def _det_sign(lu, kl, ku, piv):
     return sign
 
 
+def _segmented_cholesky(indptr, indices, data, position, segments, reach, shift):
+    """Cholesky factor of the renumbered ``A - shift I`` by segments of rows, each a banded
+    Cholesky (``dpbtrf``) at its own bandwidth; ``None`` if a pivot is not positive.
+
+    With ``L`` block lower triangular, segment ``s`` couples to the one before only
+    through its first ``m`` rows, which reach back at most ``w`` columns: the factor's
+    coupling block is ``X = A[R, C] T^{-T}`` (``R`` those rows, ``C`` the ``w`` columns, ``T``
+    the previous segment's trailing ``w x w`` factor block: the columns before ``C`` stay
+    zero in a forward substitution), and the segment factors ``A_ss - X X^T``, whose update
+    lies in its leading ``m x m`` block, inside its band. Returns per segment
+    ``(r0, r1, band, factor, m, w, X)``."""
+    from scipy.linalg import lapack, solve_triangular
+
+    unknown = np.empty_like(position)
+    unknown[position] = np.arange(len(position), dtype=position.dtype)
+    pieces = []
+    for s, (r0, r1, band) in enumerate(segments):
+        ab = np.empty((band + 1, r1 - r0), order="F")
+        _fill_lower_segment(indptr, indices, data, position, unknown, r0, r1, band, shift, ab)
+        m = w = 0
+        X = None
+        if s:
+            back = reach[r0:r1] - np.arange(r1 - r0)  # how far each row reaches before r0
+            rows = np.flatnonzero(back > 0)
+            if len(rows):
+                m, w = int(rows[-1]) + 1, int(back.max())
+                prev = pieces[-1]
+                A = np.empty((m, w))
+                _coupling_block(indptr, indices, data, position, unknown, r0, m, w, A)
+                T = np.empty((w, w))
+                _trailing_factor(prev[3], prev[2], w, T)
+                X = solve_triangular(T, A.T, lower=True, check_finite=False).T
+                _subtract_lower(ab, X @ X.T)
+        c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
+        if info != 0:
+            return None
+        pieces.append((r0, r1, band, c, m, w, X))
+    return pieces
+
+
+def _segmented_solve(pieces, b: np.ndarray) -> np.ndarray:
+    """``(L L^T)^{-1} b`` for the factor of :func:`_segmented_cholesky` (``b`` renumbered)."""
+    from scipy.linalg import lapack
+
+    vector = b.ndim == 1
+    y = np.array(b.reshape(len(b), -1), dtype=float, order="F")
+    for r0, r1, _, c, m, w, X in pieces:  # L y = b
+        if m:
+            y[r0:r0 + m] -= X @ y[r0 - w:r0]
+        y[r0:r1], info = lapack.dtbtrs(c, y[r0:r1], uplo="L", trans="N")
+    for k in range(len(pieces) - 1, -1, -1):  # L^T x = y
+        r0, r1, _, c, _, _, _ = pieces[k]
+        if k + 1 < len(pieces):
+            n0, _, _, _, m, w, X = pieces[k + 1]
+            if m:
+                y[n0 - w:n0] -= X.T @ y[n0:n0 + m]
+        y[r0:r1], info = lapack.dtbtrs(c, y[r0:r1], uplo="L", trans="T")
+    return y[:, 0] if vector else y
+
+
 class BandedLU:
     """Banded LU (or Cholesky) factors of a renumbered sparse matrix (see the module docstring).
 
@@ -212,11 +392,12 @@ class BandedLU:
     ``symmetric=True`` on a positive definite matrix; its determinant is then positive).
     """
 
-    __slots__ = ("lu", "piv", "kl", "ku", "order", "n", "cholesky")
+    __slots__ = ("lu", "piv", "kl", "ku", "order", "n", "cholesky", "segments")
 
-    def __init__(self, lu, piv, kl, ku, order, cholesky=False):
+    def __init__(self, lu, piv, kl, ku, order, cholesky=False, segments=None):
         self.lu, self.piv, self.kl, self.ku, self.order = lu, piv, kl, ku, order
-        self.n = lu.shape[1]
+        self.segments = segments  # the segmented Cholesky's pieces (see _segmented_cholesky), or None
+        self.n = lu.shape[1] if lu is not None else segments[-1][1]
         self.cholesky = cholesky
 
     @classmethod
@@ -259,14 +440,23 @@ class BandedLU:
         if wide and not (symmetric and kl <= CHOLESKY_LIMIT):
             return None
         data = np.asarray(J.data, dtype=float)
-        if symmetric:
+        tried = False
+        if symmetric and kl >= SEGMENT_MIN_BAND:
+            reach = _row_reach(indptr, indices, position)
+            segments, cost = _segments(reach, kl)
+            if len(segments) > 1 and n * (ROW_COST + kl ** 2) >= SEGMENT_GAIN * cost:
+                tried = True
+                pieces = _segmented_cholesky(indptr, indices, data, position, segments, reach, float(shift))
+                if pieces is not None:
+                    return cls(None, None, kl, ku, order, cholesky=True, segments=pieces)
+        if symmetric and not tried:
             ab = np.empty((kl + 1, n), order="F")
             _fill_lower_band(indptr, indices, data, position, kl, float(shift), ab)
             c, info = lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
             if info == 0:
                 return cls(c, None, kl, ku, order, cholesky=True)
-            if wide:  # not positive definite: a sparse LU beats a wide banded one
-                return None
+        if symmetric and wide:  # not positive definite: a sparse LU beats a wide banded one
+            return None
         ab = np.empty((2 * kl + ku + 1, n), order="F")
         _fill_band(indptr, indices, data, position, kl, ku, float(shift), ab)
         lu, piv, info = lapack.dgbtrf(ab, kl, ku, overwrite_ab=1)
@@ -282,7 +472,9 @@ class BandedLU:
 
         b = np.asarray(b, dtype=float)
         rhs = b if self.order is None else b[self.order]
-        if self.cholesky:
+        if self.segments is not None:
+            x, info = _segmented_solve(self.segments, rhs), 0
+        elif self.cholesky:
             x, info = lapack.dpbtrs(self.lu, rhs, lower=1)
         else:
             x, info = lapack.dgbtrs(self.lu, self.kl, self.ku, rhs, self.piv)
@@ -305,8 +497,9 @@ class BandedLU:
 
 def load_kernels() -> None:
     """Run every compiled kernel of this module once on a small matrix (the Cholesky path of a
-    positive definite one, the LU path and its determinant sign of an indefinite one), so that
-    numba loads or compiles them before a caller's clock starts."""
+    positive definite one, the LU path and its determinant sign of an indefinite one, the
+    segmented Cholesky on two segments), so that numba loads or compiles them before a
+    caller's clock starts."""
     import scipy.sparse
 
     for diagonal in (4.0, -4.0):  # -4: indefinite once shifted below, so the LU path runs
@@ -315,3 +508,9 @@ def load_kernels() -> None:
             lu = BandedLU.factor(J, shift=-1.0 if diagonal > 0 else 1.0, limit=4, symmetric=symmetric)
             lu.solve(np.ones(4))
             lu.det_sign  # noqa: B018
+    J = scipy.sparse.diags([np.ones(7), np.full(8, 4.0), np.ones(7)], [-1, 0, 1], format="csc")
+    position = np.arange(8, dtype=np.int64)
+    reach = _row_reach(np.asarray(J.indptr), np.asarray(J.indices), position)
+    pieces = _segmented_cholesky(np.asarray(J.indptr), np.asarray(J.indices), np.asarray(J.data, dtype=float),
+                                 position, [(0, 4, 1), (4, 8, 1)], reach, 0.0)
+    _segmented_solve(pieces, np.ones(8))

@@ -187,3 +187,99 @@ def test_cuthill_mckee_from_the_best_start_numbers_a_ring_and_a_touching_ring_na
     order, band = narrowest_order(g.indptr, g.indices, np.arange(0, 96, 12), pattern)
     assert band == 4 and np.array_equal(np.sort(order), np.arange(96)) and _band(order, rows, cols) == 4
     assert _band(reverse_cuthill_mckee(g, symmetric_mode=True), rows, cols) == 5
+
+
+def _variable_band(n, bands, rng, shift=0.0):
+    """A random symmetric matrix whose row ``i`` reaches ``bands(i)`` columns left of the
+    diagonal (its last entry there nonzero), ``shift`` on the diagonal; dense."""
+    A = np.zeros((n, n))
+    for i in range(n):
+        k = min(bands(i), i)
+        A[i, i - k:i] = rng.standard_normal(k)
+        A[i, i - k] = 1.0 + rng.random()  # the reach itself, never a zero that shortens it
+    A = A + A.T + shift * np.eye(n)
+    return A
+
+
+def test_a_band_wide_only_in_places_is_factored_in_segments_as_accurately():
+    """A positive definite matrix of band 30 with stretches of band 90 (in the middle and at
+    the end, as a pinched ring's Hessian): the Cholesky runs in segments, each at its own
+    band, and solves (one and several right-hand sides, renumbered, shifted) agree with
+    dense LAPACK to round-off times the condition number; its determinant sign is +1."""
+    rng = np.random.default_rng(5)
+    n = 3000
+    A = _variable_band(n, lambda i: 90 if (1400 <= i < 1500 or i >= 2900) else 30, rng)
+    shift = np.linalg.eigvalsh(A)[0] - 5.0
+    order = rng.permutation(n)
+    inverse = np.empty(n, dtype=np.int64)
+    inverse[order] = np.arange(n)
+    P = A[np.ix_(inverse, inverse)]  # P renumbered by order is A
+    J = scipy.sparse.csc_matrix(P)
+    lu = BandedLU.factor(J, order, shift, symmetric=True)
+    assert lu.cholesky and lu.det_sign == 1 and lu.kl == 90
+    assert lu.segments is not None and len(lu.segments) >= 3
+    assert max(band for _, _, band, *_ in lu.segments) == 90
+    assert min(band for _, _, band, *_ in lu.segments) == 30
+    B = P - shift * np.eye(n)
+    b = rng.standard_normal((n, 3))
+    x = np.linalg.solve(B, b)
+    bound = 1e-13 * np.linalg.cond(B) * np.linalg.norm(x)
+    assert np.linalg.norm(lu.solve(b) - x) <= bound
+    assert np.linalg.norm(lu.solve(b[:, 0]) - x[:, 0]) <= bound
+    banded.SEGMENT_MIN_BAND, saved = 10 ** 9, banded.SEGMENT_MIN_BAND
+    try:
+        whole = BandedLU.factor(J, order, shift, symmetric=True)
+    finally:
+        banded.SEGMENT_MIN_BAND = saved
+    assert whole.segments is None
+    assert np.linalg.norm(lu.solve(b) - whole.solve(b)) <= bound
+
+
+def test_an_indefinite_matrix_with_a_varying_band_falls_back_to_the_lu(monkeypatch):
+    """The segmented Cholesky meets a non-positive pivot: the banded LU takes over where
+    the band allows one (else the sparse LU's ``None``), with the determinant sign and the
+    solution of dense LAPACK."""
+    rng = np.random.default_rng(6)
+    n = 3000
+    A = _variable_band(n, lambda i: 70 if i >= 2900 else 30, rng)
+    shift = float(np.linalg.eigvalsh(A)[3]) + 1e-3  # four negative eigenvalues
+    J = scipy.sparse.csc_matrix(A)
+    attempts = []
+    segmented = banded._segmented_cholesky
+
+    def spy(*args):
+        attempts.append(segmented(*args))
+        return attempts[-1]
+
+    monkeypatch.setattr(banded, "_segmented_cholesky", spy)
+    assert BandedLU.factor(J, shift=shift, symmetric=True) is None  # 70 > BAND_LIMIT: the sparse LU's
+    lu = BandedLU.factor(J, shift=shift, symmetric=True, limit=80)
+    assert attempts == [None, None]  # tried, and refused, both times
+    assert not lu.cholesky and lu.segments is None
+    B = A - shift * np.eye(n)
+    assert lu.det_sign == int(np.sign(np.linalg.slogdet(B)[0])) == 1
+    b = rng.standard_normal(n)
+    x = np.linalg.solve(B, b)
+    assert np.linalg.norm(lu.solve(b) - x) <= 1e-13 * np.linalg.cond(B) * np.linalg.norm(x)
+
+
+def test_segments_are_the_cheapest_grouping_of_the_chunks():
+    """The dynamic programme against every grouping of 8 chunks into consecutive runs."""
+    import itertools
+
+    rng = np.random.default_rng(4)
+    kd = 80
+    size = 2 * kd
+    chunk_bands = rng.choice([20, 34, 52, 80], 8)
+    reach = np.repeat(chunk_bands, size)
+    segments, cost = banded._segments(reach, kd)
+    bounds = np.arange(9) * size
+    best = np.inf
+    for cuts in itertools.product([0, 1], repeat=7):
+        edges = [0] + [k + 1 for k in range(7) if cuts[k]] + [8]
+        c = sum((bounds[b] - bounds[a]) * (banded.ROW_COST + int(chunk_bands[a:b].max()) ** 2) + banded.SEGMENT_COST
+                for a, b in zip(edges[:-1], edges[1:]))
+        best = min(best, c)
+    assert cost == best
+    assert [s[0] for s in segments] == sorted(s[0] for s in segments) and segments[-1][1] == len(reach)
+    assert all(band == reach[r0:r1].max() for r0, r1, band in segments)
