@@ -28,8 +28,6 @@ The module imports no ``scipy.sparse``; it reads the CSC arrays directly.
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -289,25 +287,36 @@ def _segments(reach: np.ndarray, kd: int) -> tuple[list[tuple[int, int, int]], f
     bounds = list(range(0, n, size)) + [n]
     if len(bounds) > 2 and bounds[-1] - bounds[-2] < size:  # no short last chunk
         bounds.pop(-2)
-    bands = np.maximum.reduceat(reach, bounds[:-1]).tolist()
-    chunks = len(bands)
-    best = [0.0] + [math.inf] * chunks  # best[c]: least cost of the first c chunks
-    start = [0] * (chunks + 1)
+    bounds = np.array(bounds, dtype=np.int64)
+    bands = np.maximum.reduceat(reach, bounds[:-1])
+    start, cost = _cheapest_runs(bounds, bands, float(ROW_COST), float(SEGMENT_COST))
+    out = []
+    c = len(bands)
+    while c > 0:
+        a = int(start[c])
+        out.append((int(bounds[a]), int(bounds[c]), int(bands[a:c].max())))
+        c = a
+    out.reverse()
+    return out, cost
+
+
+@numba.njit(cache=True)
+def _cheapest_runs(bounds, bands, row_cost, segment_cost):
+    """Dynamic programme of :func:`_segments`: ``start[c]``, the first chunk of the last run
+    in the cheapest grouping of the first ``c`` chunks, and the whole grouping's cost."""
+    chunks = bands.shape[0]
+    best = np.full(chunks + 1, np.inf)
+    best[0] = 0.0
+    start = np.zeros(chunks + 1, dtype=np.int64)
     for c in range(1, chunks + 1):
         band = 0
         for a in range(c - 1, -1, -1):  # the last run: chunks a .. c - 1
             band = max(band, bands[a])
-            cost = best[a] + (bounds[c] - bounds[a]) * (ROW_COST + band ** 2) + SEGMENT_COST
+            cost = best[a] + (bounds[c] - bounds[a]) * (row_cost + float(band) * float(band)) + segment_cost
             if cost < best[c]:
-                best[c], start[c] = cost, a
-    out = []
-    c = chunks
-    while c > 0:
-        a = start[c]
-        out.append((bounds[a], bounds[c], max(bands[a:c])))
-        c = a
-    out.reverse()
-    return out, float(best[chunks])
+                best[c] = cost
+                start[c] = a
+    return start, best[chunks]
 
 
 @numba.njit(cache=True)
@@ -511,6 +520,7 @@ def load_kernels() -> None:
     J = scipy.sparse.diags([np.ones(7), np.full(8, 4.0), np.ones(7)], [-1, 0, 1], format="csc")
     position = np.arange(8, dtype=np.int64)
     reach = _row_reach(np.asarray(J.indptr), np.asarray(J.indices), position)
+    _segments(reach, 1)
     pieces = _segmented_cholesky(np.asarray(J.indptr), np.asarray(J.indices), np.asarray(J.data, dtype=float),
                                  position, [(0, 4, 1), (4, 8, 1)], reach, 0.0)
     _segmented_solve(pieces, np.ones(8))

@@ -164,6 +164,9 @@ class ContinuationSettings:
         the tangent over it; at least 1/2, at most this limit) instead. Round a sharp
         corner of the path (where a contact sets in) the steps are cut to its radius; its
         Newton effort says nothing about how fast they may grow past it, the tangent does.
+    reference_step
+        The largest step taken before this run (0: none), for the rule above: a path
+        followed in pieces (the full ring's with contact) carries it on at a restart.
     max_steps
         Hard limit on accepted steps.
     corrector
@@ -204,6 +207,7 @@ class ContinuationSettings:
     max_chord_iterations: int = 10
     step_regrowth: float = 0.5
     regrowth_limit: float = 2.0
+    reference_step: float = 0.0
 
     def __post_init__(self) -> None:
         if self.corrector not in _CORRECTORS:
@@ -218,6 +222,8 @@ class ContinuationSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ContinuationSettings.{name} must be positive, got {value!r}")
+        if not (math.isfinite(self.reference_step) and self.reference_step >= 0):
+            raise ValueError(f"ContinuationSettings.reference_step must be >= 0, got {self.reference_step!r}")
         if self.min_step > self.max_step:
             raise ValueError(f"min_step {self.min_step} exceeds max_step {self.max_step}")
         for name in ("max_iterations", "target_iterations", "max_steps"):
@@ -942,7 +948,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
     x, lam, s = start.x, start.lam, 0.0
     ds = settings.initial_step
     last_tangent, last_ds = None, 0.0  # the tangent before the current one and the step between them
-    largest = settings.initial_step  # the largest step so far (see step_regrowth)
+    largest = max(settings.initial_step, settings.reference_step)  # the largest step so far (see step_regrowth)
 
     for _ in range(settings.max_steps):
         tx, tl = tangent

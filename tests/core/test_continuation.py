@@ -349,6 +349,25 @@ def test_a_regrowth_limit_lets_the_tangent_set_the_step_while_regrowing():
     assert points[8.0] < points[2.0] and turn[8.0] < turn[2.0]
 
 
+def test_a_reference_step_carries_the_regrowth_into_a_restarted_run():
+    """A run started with a short step and ``reference_step`` (the largest step of the
+    path before it) regrows at once by the limit (a straight path: the tangent does not
+    turn), as the same run within one piece would; without it the first steps grow by the
+    Newton effort's ``(2 / 1) ** 0.5``."""
+    settings = ContinuationSettings(target_iterations=2, max_lam_step=0.5, max_step=1.0, initial_step=1e-4,
+                                    regrowth_limit=8.0)
+    ratios = {}
+    for reference in (0.0, 0.5):
+        br = continue_branch(Pothole(a=2.0, b=3.0), np.array([0.0]), 0.0, 1.0,
+                             dataclasses.replace(settings, reference_step=reference))
+        assert br.status is Status.COMPLETED
+        ratios[reference] = np.diff(br.s)[1:3] / np.diff(br.s)[:2]
+    assert ratios[0.5] == pytest.approx([8.0, 8.0], rel=1e-12)
+    assert ratios[0.0] == pytest.approx([2.0 ** 0.5, 2.0 ** 0.5], rel=1e-12)
+    with pytest.raises(ValueError, match="reference_step"):
+        ContinuationSettings(reference_step=-1.0)
+
+
 @pytest.mark.parametrize("value", [0.0, -1.0, math.nan])
 def test_bad_regrowth(value):
     with pytest.raises(ValueError, match="step_regrowth"):

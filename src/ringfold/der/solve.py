@@ -447,8 +447,11 @@ def _follow_with_contact(problem: DiscreteRingProblem, guess: np.ndarray, theta_
                                           max_steps=min(CAREFUL_STEPS, steps_left))
             else:
                 step = float(branch.s[i] - branch.s[i - 1]) if i > 0 else settings.initial_step
+                # renumbered where a contact sets in, the path turns sharply: its steps are cut
+                # there and regrow as after any cut in one piece (the largest step carried on)
+                reference = float(np.max(np.diff(branch.s[:i + 1]))) if x_next is not None and i > 0 else 0.0
                 run = dataclasses.replace(settings, initial_step=min(max(step, settings.min_step), settings.max_step),
-                                          max_steps=steps_left)
+                                          max_steps=steps_left, reference_step=reference)
         else:
             status, message = Status.MAX_STEPS, f"the path was cut into more than {MAX_PIECES} pieces"
     finally:
