@@ -236,6 +236,27 @@ def test_the_contact_hessian_joins_the_rings_on_a_cached_pattern(contact_folds):
     assert pairs[first] != pairs[-1]  # two different active sets
 
 
+def test_the_union_pattern_is_the_sorted_union_and_maps_both_sets_into_it():
+    """``_kernels.union_pattern`` against numpy's set union of the keys ``col * n + row``: the
+    same CSC arrays, every entry of the pattern and every extra entry (some shared) found
+    at its key's place."""
+    from ringfold.der import _kernels as K
+
+    rng = np.random.default_rng(9)
+    n = 200
+    A = scipy.sparse.random(n, n, density=0.05, random_state=1, format="csc")
+    A.sort_indices()
+    indptr, indices = A.indptr.astype(np.int32), A.indices.astype(np.int32)
+    elastic = np.repeat(np.arange(n), np.diff(indptr)) * n + indices
+    extra = np.unique(np.concatenate([rng.integers(0, n * n, 300), rng.choice(elastic, 50)]))
+    u_indptr, u_indices, elastic_map, extra_map = K.union_pattern(indptr, indices, extra // n, extra % n)
+    union = np.union1d(elastic, extra)
+    assert u_indices.dtype == np.int32 and u_indptr.dtype == np.int32
+    assert np.array_equal(u_indices, union % n)
+    assert np.array_equal(u_indptr, np.concatenate([[0], np.cumsum(np.bincount(union // n, minlength=n))]))
+    assert np.array_equal(union[elastic_map], elastic) and np.array_equal(union[extra_map], extra)
+
+
 def test_the_sweep_finds_every_pair_and_only_those():
     """``box_pairs`` (sweep and prune) against brute force over all pairs: the same sorted
     pairs for random boxes of mixed sizes, and, with a reach, the midpoint pairs within it

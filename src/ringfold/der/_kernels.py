@@ -230,6 +230,42 @@ def sum_into_pattern(inverse, vals, nnz, m):
 
 
 @njit(cache=True)
+def union_pattern(indptr, indices, extra_cols, extra_rows):
+    """The union of a CSC pattern (sorted rows per column) and extra entries (sorted by
+    column, then row; unique; some may be in the pattern already), merged column by
+    column: its ``indptr`` and ``indices`` (int32, as scipy's), the position in it of
+    every entry of the pattern and of every extra entry."""
+    n = indptr.shape[0] - 1
+    nnz = indices.shape[0]
+    m = extra_cols.shape[0]
+    u_indices = np.empty(nnz + m, dtype=np.int32)
+    u_indptr = np.empty(n + 1, dtype=np.int32)
+    elastic_map = np.empty(nnz, dtype=np.int64)
+    extra_map = np.empty(m, dtype=np.int64)
+    p = 0
+    q = 0
+    for j in range(n):
+        u_indptr[j] = p
+        a = indptr[j]
+        b = indptr[j + 1]
+        while a < b or (q < m and extra_cols[q] == j):
+            if q < m and extra_cols[q] == j and (a >= b or extra_rows[q] <= indices[a]):
+                extra_map[q] = p
+                if a < b and extra_rows[q] == indices[a]:  # already in the pattern
+                    elastic_map[a] = p
+                    a += 1
+                u_indices[p] = extra_rows[q]
+                q += 1
+            else:
+                elastic_map[a] = p
+                u_indices[p] = indices[a]
+                a += 1
+            p += 1
+    u_indptr[n] = p
+    return u_indptr, u_indices[:p].copy(), elastic_map, extra_map
+
+
+@njit(cache=True)
 def sum_into_union(to_union, vals, elastic_map, elastic_values, m):
     """The ``m`` values of the union of the ring's and the contact's Hessian patterns: the
     contact triplets ``vals`` summed in order at ``to_union``, then the ring's values

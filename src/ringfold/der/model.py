@@ -604,21 +604,14 @@ class DiscreteRingProblem:
         if (cached is None or cached[0] is not self._pattern or len(cached[1]) != len(rows)
                 or not np.array_equal(cached[2], self._contact_active)):
             _, _, indices, indptr, _, band_order, _ = self._pattern
-            elastic = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr)) * n + indices
-            contact = cols * n + rows
-            extra = np.sort(contact)
-            extra = extra[np.concatenate([[True], extra[1:] != extra[:-1]])]
-            at = np.searchsorted(elastic, extra)
-            extra_at = extra != elastic[np.minimum(at, len(elastic) - 1)]
-            union = np.insert(elastic, at[extra_at], extra[extra_at])  # sorted: CSC order
-            u_indices = (union % n).astype(np.int32)
-            u_indptr = np.concatenate([[0], np.cumsum(np.bincount(union // n, minlength=n))]).astype(np.int32)
+            extra, inverse = np.unique(cols * n + rows, return_inverse=True)  # sorted: CSC order
+            u_indptr, u_indices, elastic_map, extra_map = K.union_pattern(indptr, indices, extra // n, extra % n)
             position = np.arange(n, dtype=np.int64)
             if band_order is not None:
                 position[band_order] = np.arange(n, dtype=np.int64)
             width = bandwidth(u_indptr, u_indices, position)
-            cached = (self._pattern, np.searchsorted(union, contact), self._contact_active.copy(),
-                      np.searchsorted(union, elastic), u_indices, u_indptr, band_order, width)
+            cached = (self._pattern, extra_map[inverse.ravel()], self._contact_active.copy(), elastic_map, u_indices,
+                      u_indptr, band_order, width)
             self._union = cached
         _, to_union, _, elastic_map, indices, indptr, band_order, width = cached
         data = K.sum_into_union(to_union, vals, elastic_map, elastic_values, len(indices))
