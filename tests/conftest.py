@@ -17,7 +17,9 @@ import threading
 if os.environ.get("PYTEST_XDIST_WORKER"):
     # one BLAS thread per test process: two processes on two cores, each with a BLAS
     # thread pool of two, slowed the banded factorisations of a contact fold five times
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    from ringfold.workers import ONE_THREAD_VARIABLES  # imports no numerics
+
+    for _var in ONE_THREAD_VARIABLES:
         os.environ.setdefault(_var, "1")
 
 import pytest

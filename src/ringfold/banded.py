@@ -334,9 +334,10 @@ def _det_sign(lu, kl, ku, piv):
     return sign
 
 
-def _segmented_cholesky(indptr, indices, data, position, segments, reach, shift):
+def _segmented_cholesky(indptr, indices, data, position, unknown, segments, reach, shift):
     """Cholesky factor of the renumbered ``A - shift I`` by segments of rows, each a banded
     Cholesky (``dpbtrf``) at its own bandwidth; ``None`` if a pivot is not positive.
+    ``unknown`` is the inverse of ``position``.
 
     With ``L`` block lower triangular, segment ``s`` couples to the one before only
     through its first ``m`` rows, which reach back at most ``w`` columns: the factor's
@@ -347,8 +348,6 @@ def _segmented_cholesky(indptr, indices, data, position, segments, reach, shift)
     ``(r0, r1, band, factor, m, w, X)``."""
     from scipy.linalg import lapack, solve_triangular
 
-    unknown = np.empty_like(position)
-    unknown[position] = np.arange(len(position), dtype=position.dtype)
     pieces = []
     for s, (r0, r1, band) in enumerate(segments):
         ab = np.empty((band + 1, r1 - r0), order="F")
@@ -380,17 +379,23 @@ def _segmented_solve(pieces, b: np.ndarray) -> np.ndarray:
 
     vector = b.ndim == 1
     y = np.array(b.reshape(len(b), -1), dtype=float, order="F")
+
+    def triangular(c, r0, r1, trans):
+        y[r0:r1], info = lapack.dtbtrs(c, y[r0:r1], uplo="L", trans=trans)
+        if info != 0:  # pragma: no cover - a positive definite factor has no zero pivot
+            raise ValueError(f"dtbtrs: info {info}")
+
     for r0, r1, _, c, m, w, X in pieces:  # L y = b
         if m:
             y[r0:r0 + m] -= X @ y[r0 - w:r0]
-        y[r0:r1], info = lapack.dtbtrs(c, y[r0:r1], uplo="L", trans="N")
+        triangular(c, r0, r1, "N")
     for k in range(len(pieces) - 1, -1, -1):  # L^T x = y
         r0, r1, _, c, _, _, _ = pieces[k]
         if k + 1 < len(pieces):
             n0, _, _, _, m, w, X = pieces[k + 1]
             if m:
                 y[n0 - w:n0] -= X.T @ y[n0:n0 + m]
-        y[r0:r1], info = lapack.dtbtrs(c, y[r0:r1], uplo="L", trans="T")
+        triangular(c, r0, r1, "T")
     return y[:, 0] if vector else y
 
 
@@ -435,9 +440,9 @@ class BandedLU:
         if limit < 0:
             return None
         if order is None:
-            position = np.arange(n, dtype=np.int64)
+            position = unknown = np.arange(n, dtype=np.int64)
         else:
-            order = np.asarray(order, dtype=np.int64)
+            order = unknown = np.asarray(order, dtype=np.int64)  # position -> unknown
             position = np.empty(n, dtype=np.int64)
             position[order] = np.arange(n, dtype=np.int64)
         indptr = np.asarray(J.indptr)
@@ -455,7 +460,7 @@ class BandedLU:
             segments, cost = _segments(reach, kl)
             if len(segments) > 1 and n * (ROW_COST + kl ** 2) >= SEGMENT_GAIN * cost:
                 tried = True
-                pieces = _segmented_cholesky(indptr, indices, data, position, segments, reach, float(shift))
+                pieces = _segmented_cholesky(indptr, indices, data, position, unknown, segments, reach, float(shift))
                 if pieces is not None:
                     return cls(None, None, kl, ku, order, cholesky=True, segments=pieces)
         if symmetric and not tried:
@@ -482,7 +487,7 @@ class BandedLU:
         b = np.asarray(b, dtype=float)
         rhs = b if self.order is None else b[self.order]
         if self.segments is not None:
-            x, info = _segmented_solve(self.segments, rhs), 0
+            x, info = _segmented_solve(self.segments, rhs), 0  # it checks its own calls
         elif self.cholesky:
             x, info = lapack.dpbtrs(self.lu, rhs, lower=1)
         else:
@@ -522,5 +527,5 @@ def load_kernels() -> None:
     reach = _row_reach(np.asarray(J.indptr), np.asarray(J.indices), position)
     _segments(reach, 1)
     pieces = _segmented_cholesky(np.asarray(J.indptr), np.asarray(J.indices), np.asarray(J.data, dtype=float),
-                                 position, [(0, 4, 1), (4, 8, 1)], reach, 0.0)
+                                 position, position, [(0, 4, 1), (4, 8, 1)], reach, 0.0)
     _segmented_solve(pieces, np.ones(8))

@@ -201,7 +201,7 @@ def _variable_band(n, bands, rng, shift=0.0):
     return A
 
 
-def test_a_band_wide_only_in_places_is_factored_in_segments_as_accurately():
+def test_a_band_wide_only_in_places_is_factored_in_segments_as_accurately(monkeypatch):
     """A positive definite matrix of band 30 with stretches of band 90 (in the middle and at
     the end, as a pinched ring's Hessian): the Cholesky runs in segments, each at its own
     band, and solves (one and several right-hand sides, renumbered, shifted) agree with
@@ -226,11 +226,8 @@ def test_a_band_wide_only_in_places_is_factored_in_segments_as_accurately():
     bound = 1e-13 * np.linalg.cond(B) * np.linalg.norm(x)
     assert np.linalg.norm(lu.solve(b) - x) <= bound
     assert np.linalg.norm(lu.solve(b[:, 0]) - x[:, 0]) <= bound
-    banded.SEGMENT_MIN_BAND, saved = 10 ** 9, banded.SEGMENT_MIN_BAND
-    try:
-        whole = BandedLU.factor(J, order, shift, symmetric=True)
-    finally:
-        banded.SEGMENT_MIN_BAND = saved
+    monkeypatch.setattr(banded, "SEGMENT_MIN_BAND", 10 ** 9)  # for comparison: one band
+    whole = BandedLU.factor(J, order, shift, symmetric=True)
     assert whole.segments is None
     assert np.linalg.norm(lu.solve(b) - whole.solve(b)) <= bound
 

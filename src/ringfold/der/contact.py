@@ -156,8 +156,6 @@ FACTOR_SPREAD = 0.05
 #: within ``(1 + VERLET_SKIN)`` times it are kept and searched again only after some
 #: midpoint has moved by half that margin.
 VERLET_SKIN = 1.0
-#: A Verlet list built for a reach more than this many times the one asked for is rebuilt.
-VERLET_OVERSIZE = 2.0
 #: Conservative-advancement iterations of :func:`closing_fraction` before it samples the
 #: rest of a slow pair's motion at this many points.
 ADVANCE_ITERATIONS = 16
@@ -1257,13 +1255,11 @@ class SelfContact:
         ``(1 + VERLET_SKIN) radius`` of the configuration it was built for, reused while
         no midpoint has moved by more than half the reach's margin (a pair within
         ``radius`` now was then within ``radius`` plus twice the largest move), so the
-        answer is the same as a fresh search's; rebuilt when it was built for more than
-        :data:`VERLET_OVERSIZE` times the reach now asked for (a list built for one long
-        step would otherwise be filtered, pair by pair, at every short one).
+        answer is the same as a fresh search's; rebuilt when built for another radius.
         """
         X = np.ascontiguousarray(X)  # one compiled verlet_pairs for views and copies alike
         cached = self._verlet.get(list_name) if list_name is not None else None
-        if cached is not None and cached[2] == min_arc and cached[1] <= VERLET_OVERSIZE * radius * (1.0 + VERLET_SKIN):
+        if cached is not None and cached[2] == min_arc and cached[1] == radius * (1.0 + VERLET_SKIN):
             mid_ref, reach, _, pairs = cached
             near, complete = verlet_pairs(X, mid_ref, reach, radius, pairs)
             if complete:
@@ -1296,10 +1292,10 @@ class SelfContact:
         pairs = np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
         return pairs[self.factors(pairs) > 0.0] if len(pairs) else np.zeros((0, 2), dtype=np.int64)
 
-    def candidates(self, X: np.ndarray, extra: float = 0.0) -> np.ndarray:
-        """Edge pairs ``(j, k)``, ``j < k``, with midpoints within :attr:`radius` (+ ``extra``)
-        and not neighbours along the ring; sorted."""
-        return self._pairs_within(X, self.radius + extra, self.exclusion, "candidates")
+    def candidates(self, X: np.ndarray) -> np.ndarray:
+        """Edge pairs ``(j, k)``, ``j < k``, with midpoints within :attr:`radius` and not
+        neighbours along the ring; sorted."""
+        return self._pairs_within(X, self.radius, self.exclusion, "candidates")
 
     def factors(self, pairs: np.ndarray) -> np.ndarray:
         """``f`` of each pair: 1 unless a pair closer than the barrier's reach in the
