@@ -6,8 +6,11 @@ after a kernel's source changed, compiles them, which takes seconds; every later
 loads them from the cache. :func:`compile_notice` says so before the wait, and the folds'
 own clocks (``FoldResult.wall_seconds``) never include it.
 
-Nothing here compiles anything: numba's cache index is read, so the answer is a prediction
-(numba decides when it loads).
+The prediction reads numba's cache index (numba decides when it loads). A first run
+compiles in two processes where a second core is there (:func:`ringfold.workers.start_helper`): the model
+hands a share of its kernels to a child process, which compiles them into the on-disk
+cache while this process compiles the rest, then loads the child's share from the cache.
+The machine code is the same (the same compiler, the same types), so the folds are too.
 """
 
 from __future__ import annotations
@@ -15,8 +18,13 @@ from __future__ import annotations
 import importlib
 
 from .results import Model
+from .workers import cached_code, helper_available
 
 __all__ = ["COMPILE_SECONDS", "KERNEL_MODULES", "compile_notice", "uncompiled_modules"]
+
+#: A first run's compile time with a helper process, as a fraction of one process's
+#: (``benchmarks/bench_cli.py``, "first fold": 5.5-6.0 s against 9.7-10.0 s for the rod).
+HELPED_FRACTION = 0.6
 
 #: The kernel modules each model runs (the full ring's contact kernels only with contact on).
 KERNEL_MODULES: dict[Model, tuple[str, ...]] = {
@@ -49,12 +57,8 @@ def _has_cached_code(module: str) -> bool:
     kernels = [value for value in vars(importlib.import_module(module)).values()
                if isinstance(value, CPUDispatcher) and hasattr(getattr(value, "_cache", None), "_cache_file")]
     for kernel in kernels:
-        try:
-            index = kernel._cache._cache_file._load_index()  # {} when missing or stale
-            target = kernel.targetctx.codegen().magic_tuple()
-        except Exception:  # a numba whose cache layout differs: say nothing rather than guess
-            return True
-        if any(key[1] == target for key in index):
+        cached = cached_code(kernel)
+        if cached is None or cached:  # unreadable: say nothing rather than guess
             return True
     return not kernels
 
@@ -71,5 +75,7 @@ def compile_notice(model: Model, contact: bool = False) -> str | None:
     if not modules:
         return None
     seconds = sum(COMPILE_SECONDS.get(module, 10.0) for module in modules)
+    if helper_available():
+        seconds *= HELPED_FRACTION
     return (f"compiling the numerical kernels, once (about {seconds:.0f} s on a 2-core machine; later runs load "
             "them from the cache)")

@@ -10,7 +10,7 @@ import textwrap
 import pytest
 
 from ringfold import Model
-from ringfold import kernels
+from ringfold import kernels, workers
 
 
 @pytest.fixture
@@ -23,6 +23,9 @@ def kernel_module(tmp_path, monkeypatch):
         @numba.njit(cache=True)
         def twice(x):
             return 2.0 * x
+
+        def share():
+            twice(1.0)
     """))
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
@@ -39,6 +42,22 @@ def test_a_module_counts_as_compiled_only_after_its_kernel_ran_and_until_its_sou
     kernel_module.write_text(kernel_module.read_text() + "# edited\n")  # numba's index is now stale
     del sys.modules["tiny_kernels"]  # as in the next process, which imports the edited source
     assert not kernels._has_cached_code("tiny_kernels")
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the compile helper needs a second core")
+def test_a_helper_process_compiles_a_share_into_the_cache_only_when_it_is_missing(kernel_module, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(kernel_module.parent), os.environ.get("PYTHONPATH", "")]))
+    import tiny_kernels
+
+    monkeypatch.setenv(workers.PROCESSES_VARIABLE, "1")
+    assert workers.start_helper("tiny_kernels:share", [tiny_kernels.twice]) is None  # switched off
+    monkeypatch.delenv(workers.PROCESSES_VARIABLE)
+    helper = workers.start_helper("tiny_kernels:share", [tiny_kernels.twice])
+    assert helper is not None and helper.join(timeout=120)
+    assert workers.cached_code(tiny_kernels.twice)  # the helper's compile, in the cache this process reads
+    assert workers.start_helper("tiny_kernels:share", [tiny_kernels.twice]) is None  # nothing left to compile
+    assert tiny_kernels.twice(2.0) == 4.0
+    assert tiny_kernels.twice.stats.cache_hits and not tiny_kernels.twice.stats.cache_misses  # loaded, not compiled
 
 
 def test_every_model_kernel_module_has_a_compile_estimate():
@@ -98,10 +117,57 @@ def test_a_first_fold_compiles_each_kernel_once(tmp_path):
     that is a view at one call and a copy at another (about 50 kernels are counted)."""
     import json
 
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), workers.PROCESSES_VARIABLE: "1"}  # all here
     done = subprocess.run([sys.executable, "-c", _COMPILE_COUNT], env=env, capture_output=True, text=True,
                           timeout=600)
     assert done.returncode == 0, done.stderr
     counts = json.loads(done.stdout.strip().splitlines()[-1])
     assert len(counts) > 30  # the recorder saw the kernels compile
     assert {name: n for name, n in counts.items() if n > 1} == {}
+
+
+_FIRST_ROD_FOLD = """
+import json
+from numba.core import event
+from ringfold import PolygonRing, fold
+with event.install_recorder("numba:compile") as recorder:
+    result = fold(PolygonRing(6, -1.8))
+compiled = set()
+for _, e in recorder.buffer:
+    function = getattr(e.data.get("dispatcher"), "py_func", None)
+    if e.is_start and function is not None and function.__module__.startswith("ringfold"):
+        compiled.add(f"{function.__module__}.{function.__qualname__}")
+print(json.dumps({"compiled": sorted(compiled), "theta": result.path.theta.tolist(),
+                  "moment": result.path.moment_bar.tolist(), "points": result.points[-1].ravel().tolist()}))
+"""
+
+#: The kernels a first rod fold hands to its helper process (``ringfold.rod.solve._helper_share``).
+_HELPER_SHARE = {"ringfold.rod._kernels.quarter_chord", "ringfold.rod._kernels.quarter_residual",
+                 "ringfold.rod._kernels.quarter_states_many", "ringfold.rod._kernels.segment_states",
+                 "ringfold.continuation._bordered_lu", "ringfold.continuation._lu_factor",
+                 "ringfold.continuation._lu_solve", "ringfold.continuation.chord_update"}
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the compile helper needs a second core")
+def test_a_first_rod_fold_compiles_in_two_processes_and_folds_the_same(tmp_path):
+    """With an empty cache a rod fold hands a share of the compile to a helper process and
+    loads that share from the cache afterwards (compiling none of it itself); the fold is
+    the same, bit for bit, as one whose kernels were all compiled in its own process."""
+    import json
+
+    def first_fold(cache, **extra):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / cache), **extra}
+        env.pop(workers.PROCESSES_VARIABLE, None) if not extra else None
+        done = subprocess.run([sys.executable, "-c", _FIRST_ROD_FOLD], env=env, capture_output=True, text=True,
+                              timeout=600)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    helped = first_fold("helped")
+    alone = first_fold("alone", **{workers.PROCESSES_VARIABLE: "1"})
+    assert _HELPER_SHARE <= set(alone["compiled"])
+    assert not _HELPER_SHARE & set(helped["compiled"])
+    assert "ringfold.rod._kernels.quarter_system" in helped["compiled"]
+    for key in ("theta", "moment", "points"):
+        assert helped[key] == alone[key]

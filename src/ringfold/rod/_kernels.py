@@ -144,10 +144,13 @@ def integrate_segment(y0, k10, length, nsteps, alpha, beta, y_end, P_end):
 
 
 @njit(cache=True, fastmath=False)
-def segment_states(y0, k10, length, nsteps, alpha, beta):
-    """States (nsteps + 1, ``WIDTH``) at the RK4 nodes of one segment (no sensitivities)."""
+def segment_states(y0, k10, length, nsteps, alpha, beta, out):
+    """RK4 over one segment without sensitivities: the states at its ``nsteps + 1`` nodes
+    into the first rows of ``out`` (``WIDTH`` columns; ``u = 0`` at the start).
+
+    The arithmetic of :func:`integrate_segment` on the state alone, so its last row is
+    bitwise :func:`integrate_segment`'s ``y_end``, at about a tenth of the cost."""
     n = WIDTH
-    out = np.empty((nsteps + 1, n))
     y = np.zeros(n)
     for i in range(NSTATE):
         y[i] = y0[i]
@@ -170,7 +173,6 @@ def segment_states(y0, k10, length, nsteps, alpha, beta):
         for i in range(n):
             y[i] += w * (a[i] + 2.0 * b[i] + 2.0 * c[i] + d[i])
             out[step + 1, i] = y[i]
-    return out
 
 
 # Boundary-condition modes at the symmetric end (SPEC sections 3 and 7)
@@ -260,63 +262,15 @@ def quarter_system(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R, J, 
 
 
 @njit(cache=True, fastmath=False)
-def quarter_states(X, lengths, k10s, nsteps, alpha, beta):
-    """States at every RK4 node of every segment, stacked: ``(sum(nsteps + 1), WIDTH)``.
-
-    Joints appear twice (end of one segment, start of the next) because ``k1`` jumps
-    there; ``u`` restarts at zero on each segment.
-    """
-    m = lengths.shape[0]
-    total = 0
-    for j in range(m):
-        total += nsteps[j] + 1
-    out = np.empty((total, WIDTH))
-    row = 0
-    for j in range(m):
-        block = segment_states(X[NSTATE * j:NSTATE * j + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta)
-        for r in range(nsteps[j] + 1):
-            for i in range(WIDTH):
-                out[row + r, i] = block[r, i]
-        row += nsteps[j] + 1
-    return out
-
-
-@njit(cache=True, fastmath=False)
-def integrate_segment_state(y0, k10, length, nsteps, alpha, beta, y_end):
-    """:func:`integrate_segment` without the sensitivities: the same RK4 arithmetic on the
-    state alone (bitwise the same ``y_end``), about a tenth of the cost."""
-    n = WIDTH
-    y = np.zeros(n)
-    for i in range(NSTATE):
-        y[i] = y0[i]
-    h = length / nsteps
-    k1y = np.empty(n); k2y = np.empty(n); k3y = np.empty(n); k4y = np.empty(n)
-    ys = np.empty(n)
-    for _ in range(nsteps):
-        _rhs(y, k10, alpha, beta, k1y)
-        for i in range(n):
-            ys[i] = y[i] + 0.5 * h * k1y[i]
-        _rhs(ys, k10, alpha, beta, k2y)
-        for i in range(n):
-            ys[i] = y[i] + 0.5 * h * k2y[i]
-        _rhs(ys, k10, alpha, beta, k3y)
-        for i in range(n):
-            ys[i] = y[i] + h * k3y[i]
-        _rhs(ys, k10, alpha, beta, k4y)
-        w = h / 6.0
-        for i in range(n):
-            y[i] += w * (k1y[i] + 2.0 * k2y[i] + 2.0 * k3y[i] + k4y[i])
-    for i in range(n):
-        y_end[i] = y[i]
-
-
-@njit(cache=True, fastmath=False)
 def quarter_residual(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R):
     """The residual ``R`` of :func:`quarter_system` alone (no Jacobian, no observables):
     the same arithmetic, so the same values bit for bit."""
     m = lengths.shape[0]
     R[:] = 0.0
-    y_end = np.empty(WIDTH)
+    longest = 0
+    for j in range(m):
+        longest = max(longest, nsteps[j])
+    nodes = np.empty((longest + 1, WIDTH))  # a segment's states; its last row is the end state
     row = 0
     if bc_mode == BC_FORCE_FREE:
         comps = (0, 1, 2, 6, 8, 5, 10, 11)
@@ -330,7 +284,8 @@ def quarter_residual(X, theta, lengths, k10s, nsteps, alpha, beta, bc_mode, R):
     dqA = np.empty(4)
     for j in range(m):
         col = NSTATE * j
-        integrate_segment_state(X[col:col + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta, y_end)
+        segment_states(X[col:col + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta, nodes)
+        y_end = nodes[nsteps[j]]
         if j < m - 1:
             nxt = col + NSTATE
             for i in range(NSTATE):
@@ -387,7 +342,12 @@ def quarter_chord(xp, lp, t, u, LU, piv, lengths, k10s, nsteps, alpha, beta, bc_
 
 @njit(cache=True, fastmath=False)
 def quarter_states_many(Xs, lengths, k10s, nsteps, alpha, beta):
-    """:func:`quarter_states` of every row of ``Xs`` (``p x 13 m``): ``(p, nodes, WIDTH)``."""
+    """States at every RK4 node of every segment for each row of ``Xs`` (``p x 13 m``),
+    stacked segment after segment: ``(p, sum(nsteps + 1), WIDTH)``.
+
+    Joints appear twice (end of one segment, start of the next) because ``k1`` jumps
+    there; ``u`` restarts at zero on each segment.
+    """
     p = Xs.shape[0]
     m = lengths.shape[0]
     total = 0
@@ -395,10 +355,11 @@ def quarter_states_many(Xs, lengths, k10s, nsteps, alpha, beta):
         total += nsteps[j] + 1
     out = np.empty((p, total, WIDTH))
     for k in range(p):
-        block = quarter_states(Xs[k], lengths, k10s, nsteps, alpha, beta)
-        for r in range(total):
-            for i in range(WIDTH):
-                out[k, r, i] = block[r, i]
+        row = 0
+        for j in range(m):
+            segment_states(Xs[k, NSTATE * j:NSTATE * j + NSTATE], k10s[j], lengths[j], nsteps[j], alpha, beta,
+                           out[k, row:row + nsteps[j] + 1])
+            row += nsteps[j] + 1
     return out
 
 

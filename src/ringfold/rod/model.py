@@ -120,8 +120,7 @@ class QuarterRodProblem:
 
     def states(self, X: np.ndarray) -> np.ndarray:
         """States ``(nodes, K.WIDTH)`` at every RK4 node of the quarter, segment after segment."""
-        return K.quarter_states(np.ascontiguousarray(X, dtype=float), self.lengths, self.k10, self.nsteps,
-                                self.alpha, self.beta)
+        return self.states_many(X)[0]
 
     def states_many(self, Xs: np.ndarray) -> np.ndarray:
         """:meth:`states` of every row of ``Xs`` at once: ``(len(Xs), nodes, K.WIDTH)``."""

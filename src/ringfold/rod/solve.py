@@ -13,8 +13,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..continuation import ContinuationSettings, chord_update, continue_branch, load_kernels
-from ..geometry import Ring
+from .. import continuation
+from ..continuation import ContinuationSettings, Evaluation, chord_update, continue_branch, load_kernels
+from ..geometry import PolygonRing, Ring
+from ..workers import start_helper
 from ..loads import is_default_for
 from ..rotations import frames_from_quaternions
 from ..results import FoldResult, Loading, Model, result_from_branch
@@ -93,6 +95,43 @@ def _kernels_loaded() -> bool:
     return all(kernel.signatures for kernel in kernels)
 
 
+def _load_kernels(problem: QuarterRodProblem, guess: np.ndarray, R0: float) -> None:
+    """Load every kernel a fold runs; on a first run, compile half of them in a helper process.
+
+    This process compiles the Jacobian's kernel and the full-ring images while the helper
+    (:func:`_helper_share`) compiles the engine's dense kernels, the chord corrector and
+    the states; then the helper's share loads from the cache.
+    """
+    helper = start_helper(f"{__name__}:_helper_share", (K.quarter_chord, K.quarter_states_many, chord_update,
+                                                         continuation._bordered_lu, continuation._lu_solve))
+    evaluation = problem.evaluate(guess, 0.0)
+    if helper is not None:
+        full_ring(_flat_states(problem), problem.node_layout()[0], R0)  # this process's other kernel
+        helper.join()
+    load_kernels(evaluation, guess, problem=problem)
+    full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], R0)
+    problem.residual(guess, 0.0)
+
+
+def _flat_states(problem: QuarterRodProblem) -> np.ndarray:
+    """States of the right shape and type for :func:`full_ring`'s compile (values unused)."""
+    states = np.zeros((1, problem.node_count, K.WIDTH))
+    states[..., K.IDX_Q0] = 1.0
+    return states
+
+
+def _helper_share() -> None:
+    """The helper process's share of a first run's compile (see :func:`_load_kernels`): the
+    kernels run once on a hexagon, with an identity Jacobian standing in for
+    :meth:`~ringfold.rod.model.QuarterRodProblem.evaluate` (its kernel is this process's)."""
+    problem = QuarterRodProblem(PolygonRing(6, 0.0), 1.0, 1.0, RodOptions())
+    guess = problem.deployed_guess()
+    n = problem.size
+    load_kernels(Evaluation(np.zeros(n), np.eye(n), np.ones(n)), guess, problem=problem)
+    problem.states_many(guess[None, :])
+    problem.residual(guess, 0.0)
+
+
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
           continuation: ContinuationSettings | None = None,
           progress: Callable[[float], None] | None = None) -> FoldResult:
@@ -109,9 +148,7 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     problem = QuarterRodProblem(ring, stiffness.alpha, stiffness.beta, options)
     guess = problem.deployed_guess()
     if not _kernels_loaded():  # load them (on-disk JIT cache) before the clock starts, once per process
-        load_kernels(problem.evaluate(guess, 0.0), guess, problem=problem)
-        full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], ring.R0)
-        problem.residual(guess, 0.0)
+        _load_kernels(problem, guess, ring.R0)
     start = time.perf_counter()
     branch = continue_branch(problem, guess, 0.0, loading.theta_end, continuation, progress, parameter_name="theta")
     states = problem.states_many(branch.x) if len(branch) else np.zeros((0, problem.node_count, K.WIDTH))
