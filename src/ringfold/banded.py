@@ -529,3 +529,5 @@ def load_kernels() -> None:
     pieces = _segmented_cholesky(np.asarray(J.indptr), np.asarray(J.indices), np.asarray(J.data, dtype=float),
                                  position, position, [(0, 4, 1), (4, 8, 1)], reach, 0.0)
     _segmented_solve(pieces, np.ones(8))
+    path = scipy.sparse.diags([np.ones(3), np.ones(3)], [-1, 1], format="csr")  # as the contact model's graphs
+    narrowest_order(path.indptr, path.indices, np.zeros(1, dtype=np.int64), (path.indptr, path.indices))

@@ -92,82 +92,61 @@ def test_the_first_fold_says_it_compiles_and_keeps_its_json_clean(tmp_path):
     assert 0 < summary["wall_seconds"] < 0.5  # the fold's clock excludes the compile (seconds; a warm fold takes 0.02)
 
 
-_COMPILE_COUNT = """
+_FIRST_FOLDS = """
 import collections, json
 from numba.core import event
 from ringfold import Model, PolygonRing, fold
 from ringfold.der import DEROptions
 with event.install_recorder("numba:compile") as recorder:
-    fold(PolygonRing(6, 0.0))
-    fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=60, contact=True))
+    rod = fold(PolygonRing(6, -1.8))
+    der = fold(PolygonRing(6, 0.0), model=Model.DER, options=DEROptions(nodes=60, contact=True))
 counts = collections.Counter()
 for _, e in recorder.buffer:
     function = getattr(e.data.get("dispatcher"), "py_func", None)
     if e.is_start and function is not None and function.__module__.startswith("ringfold"):
         counts[f"{function.__module__}.{function.__qualname__}"] += 1
-print(json.dumps(counts))
+paths = {name: {"theta": r.path.theta.tolist(), "moment": r.path.moment_bar.tolist(),
+                "points": r.points[-1].ravel().tolist()} for name, r in (("rod", rod), ("der", der))}
+print(json.dumps({"counts": counts, "paths": paths}))
 """
 
-
-@pytest.mark.slow
-def test_a_first_fold_compiles_each_kernel_once(tmp_path):
-    """With an empty cache, a rod fold and a full-ring fold with contact compile every
-    ringfold kernel once: none again for a literal argument (numba compiles a callee once
-    per distinct constant passed at a call site, half a second each) or for an array
-    that is a view at one call and a copy at another (about 50 kernels are counted)."""
-    import json
-
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), workers.PROCESSES_VARIABLE: "1"}  # all here
-    done = subprocess.run([sys.executable, "-c", _COMPILE_COUNT], env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert done.returncode == 0, done.stderr
-    counts = json.loads(done.stdout.strip().splitlines()[-1])
-    assert len(counts) > 30  # the recorder saw the kernels compile
-    assert {name: n for name, n in counts.items() if n > 1} == {}
-
-
-_FIRST_ROD_FOLD = """
-import json
-from numba.core import event
-from ringfold import PolygonRing, fold
-with event.install_recorder("numba:compile") as recorder:
-    result = fold(PolygonRing(6, -1.8))
-compiled = set()
-for _, e in recorder.buffer:
-    function = getattr(e.data.get("dispatcher"), "py_func", None)
-    if e.is_start and function is not None and function.__module__.startswith("ringfold"):
-        compiled.add(f"{function.__module__}.{function.__qualname__}")
-print(json.dumps({"compiled": sorted(compiled), "theta": result.path.theta.tolist(),
-                  "moment": result.path.moment_bar.tolist(), "points": result.points[-1].ravel().tolist()}))
-"""
-
-#: The kernels a first rod fold hands to its helper process (``ringfold.rod.solve._helper_share``).
-_HELPER_SHARE = {"ringfold.rod._kernels.quarter_chord", "ringfold.rod._kernels.quarter_residual",
-                 "ringfold.rod._kernels.quarter_states_many", "ringfold.rod._kernels.segment_states",
-                 "ringfold.continuation._bordered_lu", "ringfold.continuation._lu_factor",
-                 "ringfold.continuation._lu_solve", "ringfold.continuation.chord_update"}
+#: The kernels a first fold hands to its helper process: the rod's
+#: (``ringfold.rod.solve._helper_share``) and the contact fold's
+#: (``ringfold.der.solve._contact_helper_share``).
+_HELPER_SHARES = {"ringfold.rod._kernels.quarter_chord", "ringfold.rod._kernels.quarter_residual",
+                  "ringfold.rod._kernels.quarter_states_many", "ringfold.rod._kernels.segment_states",
+                  "ringfold.continuation._bordered_lu", "ringfold.continuation._lu_factor",
+                  "ringfold.continuation._lu_solve", "ringfold.continuation.chord_update",
+                  "ringfold.der.contact.contact_assemble", "ringfold.der.contact.motion_crosses",
+                  "ringfold.der.contact.closing_fraction"}
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the compile helper needs a second core")
-def test_a_first_rod_fold_compiles_in_two_processes_and_folds_the_same(tmp_path):
-    """With an empty cache a rod fold hands a share of the compile to a helper process and
-    loads that share from the cache afterwards (compiling none of it itself); the fold is
-    the same, bit for bit, as one whose kernels were all compiled in its own process."""
+def test_a_first_fold_compiles_each_kernel_once_alone_or_with_a_helper_and_folds_the_same(tmp_path):
+    """With an empty cache, a rod fold and a full-ring fold with contact compile every
+    ringfold kernel once: none again for a literal argument (numba compiles a callee once
+    per distinct constant passed at a call site, half a second each) or for an array
+    that is a view at one call and a copy at another (about 50 kernels are counted).
+    With a helper process (the default on two cores) the folds' own process compiles none
+    of the helper's share (it loads it from the cache the helper filled), and the folds
+    are the same, bit for bit."""
     import json
 
-    def first_fold(cache, **extra):
+    def first_folds(cache, **extra):
         env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / cache), **extra}
-        env.pop(workers.PROCESSES_VARIABLE, None) if not extra else None
-        done = subprocess.run([sys.executable, "-c", _FIRST_ROD_FOLD], env=env, capture_output=True, text=True,
+        if not extra:
+            env.pop(workers.PROCESSES_VARIABLE, None)
+        done = subprocess.run([sys.executable, "-c", _FIRST_FOLDS], env=env, capture_output=True, text=True,
                               timeout=600)
         assert done.returncode == 0, done.stderr
         return json.loads(done.stdout.strip().splitlines()[-1])
 
-    helped = first_fold("helped")
-    alone = first_fold("alone", **{workers.PROCESSES_VARIABLE: "1"})
-    assert _HELPER_SHARE <= set(alone["compiled"])
-    assert not _HELPER_SHARE & set(helped["compiled"])
-    assert "ringfold.rod._kernels.quarter_system" in helped["compiled"]
-    for key in ("theta", "moment", "points"):
-        assert helped[key] == alone[key]
+    alone = first_folds("alone", **{workers.PROCESSES_VARIABLE: "1"})
+    assert len(alone["counts"]) > 30  # the recorder saw the kernels compile
+    assert {name: n for name, n in alone["counts"].items() if n > 1} == {}
+    assert _HELPER_SHARES <= set(alone["counts"])
+    helped = first_folds("helped")
+    assert not _HELPER_SHARES & set(helped["counts"])
+    assert {"ringfold.rod._kernels.quarter_system", "ringfold.der._kernels.assemble"} <= set(helped["counts"])
+    assert helped["paths"] == alone["paths"]

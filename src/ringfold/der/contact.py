@@ -1064,7 +1064,11 @@ def box_pairs(lo, hi, s_mid, ell, length, min_arc, mid, reach):
     Python round trip, and for boxes of any size: an edge's swept box can be long where
     the rest of the ring barely moves)."""
     N = lo.shape[0]
-    order = np.argsort(lo[:, 0])
+    # both sorts on contiguous float64 arrays: numba compiles its quicksort once per array type
+    start = np.empty(N)
+    for a in range(N):
+        start[a] = lo[a, 0]
+    order = np.argsort(start)
     reach2 = reach * reach
     cap = 4 * N
     found = np.empty((cap, 2), dtype=np.int64)
@@ -1101,9 +1105,9 @@ def box_pairs(lo, hi, s_mid, ell, length, min_arc, mid, reach):
             found[m, 0] = j
             found[m, 1] = kk
             m += 1
-    key = np.empty(m, dtype=np.int64)
+    key = np.empty(m)  # j N + k, exact in float64 below 2^53
     for n in range(m):
-        key[n] = found[n, 0] * N + found[n, 1]
+        key[n] = float(found[n, 0] * N + found[n, 1])
     ranked = np.argsort(key)
     out = np.empty((m, 2), dtype=np.int64)
     for n in range(m):

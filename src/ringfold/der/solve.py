@@ -52,6 +52,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
+from .. import banded
 from ..banded import BandedLU
 from ..continuation import (
     Branch,
@@ -62,10 +63,12 @@ from ..continuation import (
     continue_branch,
     load_kernels,
 )
-from ..geometry import Ring
+from ..geometry import CircleRing, Ring
 from ..interpolation import hermite, hermite_stationary_points
 from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
+from ..workers import start_helper
+from ._kernels import sum_into_union, union_pattern
 from .model import CROSSING_CHECK_RESIDUAL, DiscreteRingProblem
 from .options import DEROptions
 
@@ -196,10 +199,13 @@ def stretch_stiffness_bar(ring: Ring, section: Section, material: Material, stif
 DEPLOY_STEPS = 8
 
 
-def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray) -> None:
+def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray, share: str = "all") -> None:
     """Run the contact kernels once on a copy of the deployed ring with one edge moved onto
     another (half the contact distance away), so that their loading or compiling happens
-    before the fold's clock starts; the problem is left as it was."""
+    before the fold's clock starts; the problem is left as it was.
+
+    ``share``: ``"all"``; ``"helper"``, the kernels a first run compiles in its helper
+    process (:func:`_contact_helper_share`); ``"own"``, the others."""
     c = problem.contact
     z = problem.full_vector(guess, 0.0).reshape(problem.N, -1)
     X = np.ascontiguousarray(z[:, :3])
@@ -211,14 +217,43 @@ def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray) -> No
     moved[(far + 1) % problem.N] = X[1] + offset
     pairs = np.array([[0, far]], dtype=np.int64)
     factor = c.factors(pairs)
-    c.values(moved, Q, pairs, factor)
-    c.gaps(moved, Q, pairs, factor)
-    c.assemble(moved, Q, pairs, factor, problem.free_index, np.zeros_like(problem._grad), np.zeros_like(problem._grad),
-               np.zeros_like(problem._jt))
-    c.candidates(moved)
-    c.candidates(moved)  # the second search filters the Verlet list of the first
-    c.crosses(X, moved)
-    c.partners(moved, c.geometry.largest)
+    if share in ("all", "own"):
+        c.values(moved, Q, pairs, factor)
+        c.gaps(moved, Q, pairs, factor)
+        _, _, indices, indptr, _, _, _ = problem._pattern  # the union of the ring's and the pairs' patterns
+        no_extra = np.zeros(1, dtype=np.int64)
+        _, u_indices, elastic_map, extra_map = union_pattern(indptr, indices, no_extra, no_extra)
+        sum_into_union(extra_map[no_extra], np.zeros(1), elastic_map, np.zeros(len(elastic_map)), len(u_indices))
+        c.partners(moved, c.geometry.largest)
+    if share in ("all", "helper"):
+        c.assemble(moved, Q, pairs, factor, problem.free_index, np.zeros_like(problem._grad),
+                   np.zeros_like(problem._grad), np.zeros_like(problem._jt))
+        c.candidates(moved)
+        c.candidates(moved)  # the second search filters the Verlet list of the first
+        c.crosses(X, moved)
+        c.admissible_fraction(X, Q, moved)
+
+
+def _start_compile_helper(contact: bool):
+    """On a first run (kernels not in numba's cache), a helper process compiling part of them
+    meanwhile (:func:`ringfold.workers.start_helper`): with contact, the contact kernels of
+    :func:`_contact_helper_share`; without, the banded solver's (about half of each fold's
+    compile); ``None`` when the cache holds them or no second core is free."""
+    if contact:
+        from .contact import closing_fraction, contact_assemble, motion_crosses
+
+        return start_helper(f"{__name__}:_contact_helper_share", (contact_assemble, motion_crosses, closing_fraction))
+    return start_helper("ringfold.banded:load_kernels", (banded._fill_lower_band, banded._narrowest_order,
+                                                          banded._fill_lower_segment))
+
+
+def _contact_helper_share() -> None:
+    """A first contact fold's helper process (:func:`ringfold.workers.start_helper`): the
+    contact Hessian, the crossing test and the step guard, compiled on a small circle
+    (whose deployed shape has no pair in reach, so that the contact values are left to the
+    fold's own process, with the ring's kernels and the banded solver)."""
+    problem = DiscreteRingProblem(CircleRing(), 1.0, 1.0, 1e3, DEROptions(nodes=24, contact=True), Section())
+    _load_contact_kernels(problem, problem.deployed_guess(), share="helper")
 
 
 def deployed_state(problem: DiscreteRingProblem, guess: np.ndarray, settings: ContinuationSettings) -> np.ndarray:
@@ -256,6 +291,7 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
           continuation: ContinuationSettings | None, progress: Callable[[float], None] | None = None) -> FoldResult:
     """Fold ``ring`` with the full-ring discrete rod; see :func:`ringfold.fold`."""
     stiffness = Stiffness(section, material)
+    helper = _start_compile_helper(contact=options.contact is not None)
     k_s = options.stretch_stiffness or stretch_stiffness_bar(ring, section, material, stiffness)
     problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options, section, loads=loading.loads)
     parameter = "theta" if loading.loads is None else "lambda"
@@ -265,11 +301,16 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
     # into the known pattern), the factorisation and, with stability, the eigenvalues
     problem.evaluate(guess, 0.0)
     first = problem.evaluate(guess, 0.0)
+    if helper is not None and problem.contact is None:
+        helper.join()  # the banded solver's kernels, now in the cache
     load_kernels(first, guess)
     if options.stability:
         lowest_eigenvalues(first.jac_x)
     if problem.contact is not None:
-        _load_contact_kernels(problem, guess)
+        _load_contact_kernels(problem, guess, share="own" if helper is not None else "all")
+        if helper is not None:
+            helper.join()
+            _load_contact_kernels(problem, guess, share="helper")  # from the cache the helper filled
     start = time.perf_counter()
     if not ring.stress_free:
         guess = deployed_state(problem, guess, settings)
