@@ -13,7 +13,8 @@ Rows (each a fresh process, repeated; median and min printed):
 - the first fold after installing: the same fold (without ``--json``, so that its
   announcement reaches stderr) with ``NUMBA_CACHE_DIR``
   pointed at an empty folder (the kernels compile; one run per repeat, each with a new
-  folder), and whether the command announced the compile.
+  folder), and whether the command announced the compile; interleaved with the same run
+  compiling in one process (``RINGFOLD_COMPILE_PROCESSES=1``: no helper process, as before).
 
 Every process runs single-threaded (the thread variables are set to 1), as in the other
 benchmarks. The script reports and never asserts; it exits 0.
@@ -102,18 +103,20 @@ def main() -> None:
             runs["fold_figures_in_process"].append(_timed([py, "-c", IN_PROCESS_FIGURES] + figures)[0])
         for key, times in runs.items():
             rows[key] = {"median": statistics.median(times), "min": min(times), "runs": times}
-        cold = []
+        cold = {"first_fold": [], "first_fold_one_process": []}
         announced = []
         for k in range(args.cold_repeats):
-            cache = work / f"empty-cache-{k}"
-            # without --json, which (like --quiet) keeps stderr silent, so the announcement shows
-            seconds, run = _timed(ringfold + ["fold", "--polygon", "6", "--no-figures", "--out",
-                                              str(work / f"cold-{k}")], env={"NUMBA_CACHE_DIR": str(cache)})
-            cold.append(seconds)
-            announced.append("compiling the numerical kernels" in run.stderr)
-            shutil.rmtree(cache, ignore_errors=True)
-        rows["first_fold"] = {"median": statistics.median(cold), "min": min(cold), "runs": cold,
-                              "announced": all(announced)}
+            for key, processes in (("first_fold", {}), ("first_fold_one_process", {"RINGFOLD_COMPILE_PROCESSES": "1"})):
+                cache = work / f"empty-cache-{k}"
+                # without --json, which (like --quiet) keeps stderr silent, so the announcement shows
+                seconds, run = _timed(ringfold + ["fold", "--polygon", "6", "--no-figures", "--out",
+                                                  str(work / f"cold-{k}")], env={"NUMBA_CACHE_DIR": str(cache), **processes})
+                cold[key].append(seconds)
+                announced.append("compiling the numerical kernels" in run.stderr)
+                shutil.rmtree(cache, ignore_errors=True)
+        for key, times in cold.items():
+            rows[key] = {"median": statistics.median(times), "min": min(times), "runs": times}
+        rows["first_fold"]["announced"] = all(announced)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     rows["load_after"] = _load()
@@ -137,6 +140,8 @@ def main() -> None:
     line("  the same, against figures drawn in process", rows["fold_figures"], rows["fold_figures_in_process"],
          "in process")
     line("first fold, empty kernel cache", rows["first_fold"], rows["fold_json"], "warm cache", 5.0)
+    line("  the same, compiling in one process (before)", rows["first_fold_one_process"])
+    line("  first fold against one process", rows["first_fold"], rows["first_fold_one_process"], "one process")
     print(f"{'':44s} the first fold announced its compile: {'yes' if rows['first_fold']['announced'] else 'NO'}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2))

@@ -77,6 +77,12 @@ class ContinuationProblem(Protocol):
       an update from ``(x, lam)`` the problem admits (a contact problem: the part that
       brings no strands through the barrier). The predictor step and every Newton update
       are scaled by it (by no less than :data:`SMALLEST_FRACTION`);
+    - ``corner_explained(x0, lam0, x1, lam1) -> bool``: after a converged step whose tangent
+      turned by more than twice ``max_tangent_angle``, whether the problem expects a corner
+      between the two points (a contact model: a pair of strands entered the barrier
+      there; the hard contact's path has a corner that the barrier rounds over a tiny arc
+      length, which halving the step would resolve at the cost of a converged corrector
+      per halving). The step is then accepted;
     - ``restart_requested() -> bool``: after a failed step, whether the problem asks the
       run to end at once (status ``STEP_TOO_SMALL``) so that its caller can change the
       problem (renumber its unknowns) and restart, instead of halving the step further.
@@ -941,6 +947,7 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
 
     admissible = getattr(problem, "admissible_fraction", None)
     restart = getattr(problem, "restart_requested", None)
+    corner = getattr(problem, "corner_explained", None)
     tangent, det, lu = tangent_at(start.evaluation, None)
     if direction < 0:
         tangent = (-tangent[0], -tangent[1])
@@ -984,6 +991,8 @@ def continue_branch(problem: ContinuationProblem, x0: np.ndarray, lam0: float, l
                 if abs(out.lam - lam) > 1.2 * settings.max_lam_step:
                     reason = f"the corrector moved {parameter_name} by {abs(out.lam - lam):.3g}"
                 elif angle <= 2.0 * settings.max_tangent_angle:
+                    break
+                elif corner is not None and corner(x, lam, out.x, out.lam):
                     break
                 else:
                     reason = f"tangent turned by {angle:.3f} rad"

@@ -309,6 +309,46 @@ class Corner:
         return Evaluation(np.array([X[0] - q]), np.array([[1.0]]), np.array([-(lam - 0.5) / q]))
 
 
+class ExplainedCorner(Corner):
+    """:class:`Corner` whose problem says where its corner is (``explains``: whether it does)
+    and counts its evaluations."""
+
+    def __init__(self, explains: bool):
+        self.explains = explains
+        self.evaluations = 0
+
+    def evaluate(self, X, lam):
+        self.evaluations += 1
+        return super().evaluate(X, lam)
+
+    def corner_explained(self, x0, lam0, x1, lam1):
+        return self.explains and (lam0 - 0.5) * (lam1 - 0.5) <= 0.0
+
+
+def test_a_corner_the_problem_explains_is_stepped_over_instead_of_halved_towards():
+    """A converged step that turned by more than twice ``max_tangent_angle`` is accepted when
+    the problem explains a corner between its ends (``corner_explained``); then the path
+    crosses the corner in one step, on the solution, with fewer evaluations. A problem that
+    explains nothing follows the same path, bit for bit, as one without the method."""
+    settings = ContinuationSettings(target_iterations=4, max_lam_step=0.04, max_tangent_angle=0.15)
+    runs = {}
+    for explains in (False, True):
+        problem = ExplainedCorner(explains)
+        runs[explains] = (continue_branch(problem, np.array([0.5]), 0.0, 1.0, settings), problem.evaluations)
+    plain = continue_branch(Corner(), np.array([0.5]), 0.0, 1.0, settings)
+    assert np.array_equal(runs[False][0].lam, plain.lam) and np.array_equal(runs[False][0].x, plain.x)
+    explained, evaluations = runs[True]
+    assert explained.status is Status.COMPLETED
+    assert evaluations < 0.8 * runs[False][1]
+    q = np.sqrt((explained.lam - 0.5) ** 2 + Corner.eps ** 2)
+    assert np.max(np.abs(explained.x[:, 0] - q)) <= settings.tolerance
+    t = np.column_stack([explained.tangent_x, explained.tangent_lam])
+    angle = np.arccos(np.clip(np.sum(t[1:] * t[:-1], axis=1), -1.0, 1.0))
+    across = (explained.lam[1:] - 0.5) * (explained.lam[:-1] - 0.5) <= 0.0
+    assert across.sum() == 1 and angle[across][0] > 2 * settings.max_tangent_angle  # in one step
+    assert np.all(angle[~across] <= 2 * settings.max_tangent_angle)
+
+
 def test_a_regrowth_limit_lets_the_tangent_set_the_step_while_regrowing():
     """With ``regrowth_limit`` above 2, a step below ``REGROWTH_BELOW`` times the largest
     one, whose Newton needed fewer iterations than its target, is scaled by

@@ -622,6 +622,27 @@ class DiscreteRingProblem:
         S.band_symmetric = True  # the contact energy's Hessian is symmetric too
         return S
 
+    def corner_explained(self, u0: np.ndarray, theta0: float, u1: np.ndarray, theta1: float) -> bool:
+        """Whether a pair of strands entered the contact barrier between two converged points
+        (the continuation's ``corner_explained``: the path of a hard contact has a corner at
+        its onset, which the barrier rounds over about 1e-4 of arc length; halving the step
+        down to that took 5-15 converged correctors per onset). Only pairs at their full
+        contact distance count: those in reach in the deployed shape (a coiled ring's
+        layers, their distance reduced) sit at the barrier's edge from the start, and their
+        entering it is no onset."""
+        if self.contact is None:
+            return False
+
+        def active(u, theta):
+            z = self.full_vector(u, theta).reshape(self.N, -1)
+            X, Q = np.ascontiguousarray(z[:, :3]), np.ascontiguousarray(z[:, 3:])
+            pairs = self.contact.candidates(X)
+            factor = self.contact.factors(pairs)
+            _, on, _, _ = self.contact.values(X, Q, pairs, factor)
+            return {(int(j), int(k)) for j, k in pairs[on & (factor == 1.0)]}
+
+        return bool(active(u1, theta1) - active(u0, theta0))
+
     def restart_requested(self) -> bool:
         """Whether a failed step asked for the edges to be renumbered while watched: the
         continuation then ends the piece at once (its status ``STEP_TOO_SMALL``) instead of
