@@ -161,9 +161,14 @@ class CompileHelper:
         try:
             return self.process.wait(timeout) == 0
         except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+            self.stop()
             return False
+
+    def stop(self) -> None:
+        """Stop the child now if it still runs (the caller failed, or gave up waiting)."""
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.wait()
 
 
 def start_helper(share: str, kernels: Iterable) -> CompileHelper | None:

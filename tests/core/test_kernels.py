@@ -26,6 +26,10 @@ def kernel_module(tmp_path, monkeypatch):
 
         def share():
             twice(1.0)
+
+        def slow_share():
+            import time
+            time.sleep(60)
     """))
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
@@ -52,6 +56,9 @@ def test_a_helper_process_compiles_a_share_into_the_cache_only_when_it_is_missin
     monkeypatch.setenv(workers.PROCESSES_VARIABLE, "1")
     assert workers.start_helper("tiny_kernels:share", [tiny_kernels.twice]) is None  # switched off
     monkeypatch.delenv(workers.PROCESSES_VARIABLE)
+    stuck = workers.start_helper("tiny_kernels:slow_share", [tiny_kernels.twice])
+    stuck.stop()  # what a fold that fails does with its helper: killed, not waited for
+    assert stuck.process.returncode is not None and not stuck.join(timeout=1)
     helper = workers.start_helper("tiny_kernels:share", [tiny_kernels.twice])
     assert helper is not None and helper.join(timeout=120)
     assert workers.cached_code(tiny_kernels.twice)  # the helper's compile, in the cache this process reads

@@ -234,6 +234,25 @@ def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray, share
         c.admissible_fraction(X, Q, moved)
 
 
+def _load_kernels(problem: DiscreteRingProblem, guess: np.ndarray, stability: bool, helper) -> None:
+    """Load (or, on a first run, compile) the kernels a fold runs, before its clock starts:
+    assembly (the second evaluation sums into the known pattern), the factorisation, with
+    ``stability`` the eigenvalues, and the contact kernels; ``helper`` (or ``None``) is the
+    process of :func:`_start_compile_helper`, whose share loads from the cache once it is done."""
+    problem.evaluate(guess, 0.0)
+    first = problem.evaluate(guess, 0.0)
+    if helper is not None and problem.contact is None:
+        helper.join()  # the banded solver's kernels, now in the cache
+    load_kernels(first, guess)
+    if stability:
+        lowest_eigenvalues(first.jac_x)
+    if problem.contact is not None:
+        _load_contact_kernels(problem, guess, share="own" if helper is not None else "all")
+        if helper is not None:
+            helper.join()
+            _load_contact_kernels(problem, guess, share="helper")  # from the cache the helper filled
+
+
 def _start_compile_helper(contact: bool):
     """On a first run (kernels not in numba's cache), a helper process compiling part of them
     meanwhile (:func:`ringfold.workers.start_helper`): with contact, the contact kernels of
@@ -291,26 +310,19 @@ def solve(ring: Ring, section: Section, material: Material, loading: Loading, op
           continuation: ContinuationSettings | None, progress: Callable[[float], None] | None = None) -> FoldResult:
     """Fold ``ring`` with the full-ring discrete rod; see :func:`ringfold.fold`."""
     stiffness = Stiffness(section, material)
-    helper = _start_compile_helper(contact=options.contact is not None)
     k_s = options.stretch_stiffness or stretch_stiffness_bar(ring, section, material, stiffness)
-    problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options, section, loads=loading.loads)
+    helper = _start_compile_helper(contact=options.contact is not None)
+    try:
+        problem = DiscreteRingProblem(ring, stiffness.alpha, stiffness.beta, k_s, options, section,
+                                      loads=loading.loads)
+        guess = problem.deployed_guess()
+        _load_kernels(problem, guess, options.stability, helper)
+    except BaseException:
+        if helper is not None:
+            helper.stop()
+        raise
     parameter = "theta" if loading.loads is None else "lambda"
     settings = continuation or DEFAULT_CONTINUATION
-    guess = problem.deployed_guess()
-    # load the compiled kernels before the clock starts: assembly (the second evaluation sums
-    # into the known pattern), the factorisation and, with stability, the eigenvalues
-    problem.evaluate(guess, 0.0)
-    first = problem.evaluate(guess, 0.0)
-    if helper is not None and problem.contact is None:
-        helper.join()  # the banded solver's kernels, now in the cache
-    load_kernels(first, guess)
-    if options.stability:
-        lowest_eigenvalues(first.jac_x)
-    if problem.contact is not None:
-        _load_contact_kernels(problem, guess, share="own" if helper is not None else "all")
-        if helper is not None:
-            helper.join()
-            _load_contact_kernels(problem, guess, share="helper")  # from the cache the helper filled
     start = time.perf_counter()
     if not ring.stress_free:
         guess = deployed_state(problem, guess, settings)

@@ -13,14 +13,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import continuation
+from .. import continuation as engine
 from ..continuation import ContinuationSettings, Evaluation, chord_update, continue_branch, load_kernels
 from ..geometry import PolygonRing, Ring
-from ..workers import start_helper
 from ..loads import is_default_for
 from ..rotations import frames_from_quaternions
 from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
+from ..workers import start_helper
 from . import _kernels as K
 from .model import QuarterRodProblem
 from .options import RodOptions
@@ -103,11 +103,16 @@ def _load_kernels(problem: QuarterRodProblem, guess: np.ndarray, R0: float) -> N
     the states; then the helper's share loads from the cache.
     """
     helper = start_helper(f"{__name__}:_helper_share", (K.quarter_chord, K.quarter_states_many, chord_update,
-                                                         continuation._bordered_lu, continuation._lu_solve))
-    evaluation = problem.evaluate(guess, 0.0)
-    if helper is not None:
-        full_ring(_flat_states(problem), problem.node_layout()[0], R0)  # this process's other kernel
-        helper.join()
+                                                         engine._bordered_lu, engine._lu_solve))
+    try:
+        evaluation = problem.evaluate(guess, 0.0)
+        if helper is not None:
+            full_ring(_flat_states(problem), problem.node_layout()[0], R0)  # this process's other kernel
+            helper.join()
+    except BaseException:
+        if helper is not None:
+            helper.stop()
+        raise
     load_kernels(evaluation, guess, problem=problem)
     full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], R0)
     problem.residual(guess, 0.0)
