@@ -236,6 +236,35 @@ def test_the_contact_hessian_joins_the_rings_on_a_cached_pattern(contact_folds):
     assert pairs[first] != pairs[-1]  # two different active sets
 
 
+def test_a_corner_is_explained_only_where_a_pair_at_full_distance_enters_the_barrier(contact_folds):
+    """``corner_explained`` (the continuation's question at a sharp turn), asked of the path
+    points of two folds: on the straight hexagon's, yes across the step where its corners
+    come into contact, no back across it (pairs leave) and no on the steps before; on the
+    double-layer hexagon's, no across its first step, where its layers (in reach from the
+    start, their distance reduced) enter the barrier: that is no onset."""
+
+    def asked(ring, result, i, k, nodes):
+        problem = _problem(ring, nodes=nodes, stability=False, contact=ContactOptions())
+        x, theta = result.model_data["unknowns"], result.path.theta
+        return problem.corner_explained(problem.from_canonical(x[i]), theta[i], problem.from_canonical(x[k]),
+                                        theta[k])
+
+    ring = PolygonRing(6, 0.0)
+    result = contact_folds(ring)
+    pairs = result.model_data["contact_pairs"]
+    onset = int(np.argmax(pairs > 0))
+    assert onset > 2 and pairs[onset - 1] == 0
+    assert asked(ring, result, onset - 1, onset, 120)
+    assert not asked(ring, result, onset, onset - 1, 120)
+    assert not any(asked(ring, result, i, i + 1, 120) for i in (onset - 3, onset - 2))
+
+    coiled = CoiledPolygonRing(6, 2, 0.0)
+    result = contact_folds(coiled)
+    pairs = result.model_data["contact_pairs"]
+    assert pairs[1] > pairs[0]  # layer pairs entered the barrier on the first step
+    assert not asked(coiled, result, 0, 1, 240)
+
+
 def test_the_union_pattern_is_the_sorted_union_and_maps_both_sets_into_it():
     """``_kernels.union_pattern`` against numpy's set union of the keys ``col * n + row``: the
     same CSC arrays, every entry of the pattern and every extra entry (some shared) found

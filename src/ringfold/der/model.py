@@ -491,6 +491,12 @@ class DiscreteRingProblem:
     def deployed_guess(self) -> np.ndarray:
         return self._deployed_z[self.free_dofs].copy()
 
+    def _centreline(self, u: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Node positions (N, 3) and edge quaternions (N, 4) at ``(u, theta)``, contiguous
+        (as the compiled kernels take them)."""
+        Z = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
+        return np.ascontiguousarray(Z[:, :3]), np.ascontiguousarray(Z[:, 3:])
+
     # --- continuation protocol ------------------------------------------------------
     def evaluate(self, u: np.ndarray, theta: float) -> Evaluation:
         """Gradient (residual), sparse Hessian, ``dR/dtheta`` and ``[M_bar, U_bar]``.
@@ -633,15 +639,14 @@ class DiscreteRingProblem:
         if self.contact is None:
             return False
 
-        def active(u, theta):
-            z = self.full_vector(u, theta).reshape(self.N, -1)
-            X, Q = np.ascontiguousarray(z[:, :3]), np.ascontiguousarray(z[:, 3:])
+        def active(u, theta):  # keys j N + k of the active pairs at full distance, sorted
+            X, Q = self._centreline(u, theta)
             pairs = self.contact.candidates(X)
             factor = self.contact.factors(pairs)
             _, on, _, _ = self.contact.values(X, Q, pairs, factor)
-            return {(int(j), int(k)) for j, k in pairs[on & (factor == 1.0)]}
+            return (pairs[:, 0] * self.N + pairs[:, 1])[on & (factor == 1.0)]
 
-        return bool(active(u1, theta1) - active(u0, theta0))
+        return len(np.setdiff1d(active(u1, theta1), active(u0, theta0), assume_unique=True)) > 0
 
     def restart_requested(self) -> bool:
         """Whether a failed step asked for the edges to be renumbered while watched: the
@@ -846,9 +851,7 @@ class DiscreteRingProblem:
                 self.evaluate(u, theta)
             finally:
                 self.guard, self.watch = guard, watch
-        Z = self.full_vector(u, theta).reshape(self.N, K.BLOCK)
-        X = np.ascontiguousarray(Z[:, :3])
-        Q = np.ascontiguousarray(Z[:, 3:])
+        X, Q = self._centreline(u, theta)
         c = self.contact
         pairs = c.candidates(X)
         factor = c.factors(pairs)

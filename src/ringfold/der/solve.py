@@ -207,9 +207,7 @@ def _load_contact_kernels(problem: DiscreteRingProblem, guess: np.ndarray, share
     ``share``: ``"all"``; ``"helper"``, the kernels a first run compiles in its helper
     process (:func:`_contact_helper_share`); ``"own"``, the others."""
     c = problem.contact
-    z = problem.full_vector(guess, 0.0).reshape(problem.N, -1)
-    X = np.ascontiguousarray(z[:, :3])
-    Q = np.ascontiguousarray(z[:, 3:])
+    X, Q = problem._centreline(guess, 0.0)
     far = problem.N // 2
     moved = X.copy()
     offset = np.array([0.5 * c.geometry.largest, 0.0, 0.0])
