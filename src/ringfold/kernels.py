@@ -26,10 +26,11 @@ __all__ = ["COMPILE_SECONDS", "KERNEL_MODULES", "compile_notice", "uncompiled_mo
 #: (``benchmarks/bench_cli.py``, "first fold": 5.5-6.0 s against 9.7-10.0 s for the rod).
 HELPED_FRACTION = 0.6
 
-#: The kernel modules each model runs (the full ring's contact kernels only with contact on).
+#: The kernel modules each model runs (the full ring's contact kernels only with contact on), and
+#: the shape analysis's pair search that a summary of the fold runs.
 KERNEL_MODULES: dict[Model, tuple[str, ...]] = {
-    Model.ROD: ("ringfold.rod._kernels", "ringfold.continuation"),
-    Model.DER: ("ringfold.der._kernels", "ringfold.banded"),
+    Model.ROD: ("ringfold.rod._kernels", "ringfold.continuation", "ringfold.pairs"),
+    Model.DER: ("ringfold.der._kernels", "ringfold.banded", "ringfold.pairs"),
     Model.FE: (),
 }
 CONTACT_MODULES: tuple[str, ...] = ("ringfold.der.contact",)
@@ -42,6 +43,7 @@ COMPILE_SECONDS: dict[str, float] = {
     "ringfold.der.contact": 15.0,
     "ringfold.continuation": 3.0,
     "ringfold.banded": 2.0,
+    "ringfold.pairs": 1.5,
 }
 
 

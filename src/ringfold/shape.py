@@ -29,7 +29,8 @@ Contract
 * Inputs are converted with :func:`numpy.asarray` to ``float64`` and must be
   finite; wrong shapes raise :class:`ValueError`.  Inputs are never modified.
 * The functions are pure (no printing, no plotting, no global state) and
-  depend only on numpy, scipy's KD-tree and shapely.
+  depend only on numpy, shapely and a compiled pair search
+  (:mod:`ringfold.pairs`).
 * Loops of a folded ring may lie exactly on top of each other (coincident up
   to ~1e-9 relative noise); :func:`filled_area` snaps coordinates to a grid so
   that such coverings become exactly coincident before the planar arrangement
@@ -54,8 +55,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# shapely (filled_area) and scipy's KD-tree (find_passages) are imported where they are
-# used, so that importing this module (and the command line's start-up) does not pay for them
+# shapely (filled_area) and the compiled pair search are imported where they are used, so
+# that importing this module (and the command line's start-up) does not pay for them
 
 __all__ = [
     "Contact",
@@ -753,16 +754,12 @@ def _pair_tests(ii, jj, mid, unit, length, valid, arc, total, sec, min_arc, cos_
 
 def _contact_candidates(mid, unit, length, valid, arc, total, sec, min_arc, cos_max):
     """Segment pairs ``i < j`` (in ``(i, j)`` order) that pass the cheap tests: the midpoints
-    within the largest reach come from a KD-tree, so the cost is near-linear in ``n``."""
-    from scipy.spatial import cKDTree
+    within the largest reach come from a cell list (:func:`ringfold.pairs.close_pairs`), so
+    the cost is near-linear in ``n``."""
+    from .pairs import close_pairs
 
-    bound = (sec + float(length.max())) * (1.0 + 1e-9)
-    pairs = cKDTree(mid).query_pairs(bound, output_type="ndarray")
-    if not len(pairs):
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    pairs = np.sort(pairs, axis=1).astype(np.int64)
-    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
-    return _pair_tests(pairs[:, 0], pairs[:, 1], mid, unit, length, valid, arc, total, sec, min_arc, cos_max)
+    ii, jj = close_pairs(mid, (sec + float(length.max())) * (1.0 + 1e-9))
+    return _pair_tests(ii, jj, mid, unit, length, valid, arc, total, sec, min_arc, cos_max)
 
 
 def _contact_candidates_dense(mid, unit, length, valid, arc, total, sec, min_arc, cos_max):
@@ -824,7 +821,7 @@ def find_self_contacts(
     Notes
     -----
     Candidate pairs are the segments whose midpoints lie within the largest
-    reach (``section_size`` plus the longest segment), from a KD-tree; the
+    reach (``section_size`` plus the longest segment), from a cell list; the
     arc-separation, midpoint-distance and angle tests prune them before the
     exact segment--segment distance is computed.  Cost is near-linear in ``n``
     for curves whose strands are not all bunched together.
@@ -1009,7 +1006,7 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
 
     Notes
     -----
-    Candidate pairs come from a KD-tree of the segment midpoints of the earlier frame,
+    Candidate pairs come from a cell list of the segment midpoints of the earlier frame,
     within the longest segment plus twice the largest node displacement (two segments
     that meet during the motion are never farther apart at its start), less those whose
     swept boxes do not overlap: the cost grows about linearly with ``n`` per frame pair.
@@ -1027,7 +1024,7 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         raise ValueError("every frame must have the same number of points")
     if n < 2 * sep + 2:
         return []
-    from scipy.spatial import cKDTree
+    from .pairs import close_pairs
 
     # every frame's quantities at once: the next node of each, the longest segment, each
     # motion's largest displacement, the segment midpoints and the boxes each segment sweeps
@@ -1048,10 +1045,9 @@ def find_passages(frames, min_index_separation: int = 3, clearance: float = 0.0,
         move = float(moves[k - 1])
         if move == 0.0:
             continue
-        pairs = cKDTree(middles[k - 1]).query_pairs(seg + 2.0 * move, output_type="ndarray")
-        if not len(pairs):
+        i, j = close_pairs(middles[k - 1], seg + 2.0 * move)
+        if not len(i):
             continue
-        i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
         gap = np.minimum(j - i, n - (j - i))
         i, j = i[gap >= sep], j[gap >= sep]
         box_lo, box_hi = boxes_lo[k - 1], boxes_hi[k - 1]

@@ -122,6 +122,7 @@ print(json.dumps({"counts": counts, "paths": paths}))
 #: (``ringfold.der.solve._contact_helper_share``).
 _HELPER_SHARES = {"ringfold.rod._kernels.quarter_chord", "ringfold.rod._kernels.quarter_residual",
                   "ringfold.rod._kernels.quarter_states_many", "ringfold.rod._kernels.segment_states",
+                  "ringfold.rod._kernels.full_ring_images",
                   "ringfold.continuation._bordered_lu", "ringfold.continuation._lu_factor",
                   "ringfold.continuation._lu_solve", "ringfold.continuation.chord_update",
                   "ringfold.der.contact.contact_assemble", "ringfold.der.contact.motion_crosses",
@@ -155,5 +156,6 @@ def test_a_first_fold_compiles_each_kernel_once_alone_or_with_a_helper_and_folds
     assert _HELPER_SHARES <= set(alone["counts"])
     helped = first_folds("helped")
     assert not _HELPER_SHARES & set(helped["counts"])
-    assert {"ringfold.rod._kernels.quarter_system", "ringfold.der._kernels.assemble"} <= set(helped["counts"])
+    assert {"ringfold.rod._kernels.quarter_system", "ringfold.pairs._close_pairs",
+            "ringfold.der._kernels.assemble"} <= set(helped["counts"])
     assert helped["paths"] == alone["paths"]

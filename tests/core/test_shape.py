@@ -554,17 +554,18 @@ def test_winding_numbers_by_y_ranges_equal_the_all_pairs_count():
     assert list(_winding_numbers(circle, np.array([[0.0, 0.0], [2.0, 0.0], [0.3, -0.2]]))) == [3, 0, 3]
 
 
-def test_importing_shape_does_not_import_shapely_or_the_kd_tree():
+def test_importing_shape_does_not_import_shapely_or_the_pair_search():
     import subprocess
     import sys
 
-    code = "import sys, ringfold.shape; print('shapely' in sys.modules, 'scipy.spatial' in sys.modules)"
+    code = ("import sys, ringfold.shape; print('shapely' in sys.modules, 'ringfold.pairs' in sys.modules, "
+            "'numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
-    assert out.stdout.split() == ["False", "False"]
+    assert out.stdout.split() == ["False", "False", "False"]
 
 
-def test_self_contact_candidates_from_the_kd_tree_equal_the_all_pairs_scan():
-    """The KD-tree candidates of find_self_contacts are exactly the all-pairs scan's, in order,
+def test_self_contact_candidates_from_the_cell_list_equal_the_all_pairs_scan():
+    """The cell-list candidates of find_self_contacts are exactly the all-pairs scan's, in order,
     on random closed curves and on folded rings (three loops stacked)."""
     from ringfold.shape import _contact_candidates, _contact_candidates_dense
 

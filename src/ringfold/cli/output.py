@@ -320,7 +320,7 @@ def write_fold_outputs(result, summary, out_dir: Path, *, figures: bool = True, 
             from ..analysis import folded_shape
 
             with contextlib.suppress(RuntimeError):  # it failed: drawn here below
-                # the shape costs milliseconds here; the figure process would first import its KD-tree
+                # the shape costs milliseconds here; the figure process would first load its pair search
                 drawn = figure_process.draw(result, out_dir, folded_shape(result))
         if drawn is None:
             from ..plotting import save_figures

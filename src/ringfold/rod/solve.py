@@ -17,6 +17,7 @@ from .. import continuation as engine
 from ..continuation import ContinuationSettings, Evaluation, chord_update, continue_branch, load_kernels
 from ..geometry import PolygonRing, Ring
 from ..loads import is_default_for
+from ..pairs import load_pair_search
 from ..rotations import frames_from_quaternions
 from ..results import FoldResult, Loading, Model, result_from_branch
 from ..section import Material, Section, Stiffness
@@ -98,16 +99,17 @@ def _kernels_loaded() -> bool:
 def _load_kernels(problem: QuarterRodProblem, guess: np.ndarray, R0: float) -> None:
     """Load every kernel a fold runs; on a first run, compile half of them in a helper process.
 
-    This process compiles the Jacobian's kernel and the full-ring images while the helper
-    (:func:`_helper_share`) compiles the engine's dense kernels, the chord corrector and
-    the states; then the helper's share loads from the cache.
+    This process compiles the Jacobian's kernel, and the shape analysis's pair search that
+    a summary of the fold runs next (:func:`ringfold.pairs.close_pairs`), while the helper
+    (:func:`_helper_share`) compiles the engine's dense kernels, the chord corrector, the
+    states and the full-ring images; then the helper's share loads from the cache.
     """
-    helper = start_helper(f"{__name__}:_helper_share", (K.quarter_chord, K.quarter_states_many, chord_update,
-                                                         engine._bordered_lu, engine._lu_solve))
+    helper = start_helper(f"{__name__}:_helper_share", (K.quarter_chord, K.quarter_states_many, K.full_ring_images,
+                                                         chord_update, engine._bordered_lu, engine._lu_solve))
     try:
         evaluation = problem.evaluate(guess, 0.0)
         if helper is not None:
-            full_ring(_flat_states(problem), problem.node_layout()[0], R0)  # this process's other kernel
+            load_pair_search()  # this process's other kernel
             helper.join()
     except BaseException:
         if helper is not None:
@@ -135,6 +137,7 @@ def _helper_share() -> None:
     load_kernels(Evaluation(np.zeros(n), np.eye(n), np.ones(n)), guess, problem=problem)
     problem.states_many(guess[None, :])
     problem.residual(guess, 0.0)
+    full_ring(_flat_states(problem), problem.node_layout()[0], 1.0)
 
 
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
