@@ -248,3 +248,24 @@ def test_rest_curvature_prestresses_a_coiled_circle_and_is_refused_elsewhere(tmp
     bad = run(["fold", "--rest-curvature", "0.5", "--no-figures"])
     assert bad.exit_code == 2 and "--rest-curvature does not apply with a polygon" in bad.output
     assert "--side-rest" in bad.output
+
+
+def test_the_console_script_ends_with_the_commands_status_and_its_outputs_complete(tmp_path):
+    """``python -m ringfold.cli`` (the console script's ``run``) skips the interpreter's teardown
+    after a numerical command: the JSON on stdout and the files are whole, the exit status is
+    the command's (0; 2 for a bad value, with the message)."""
+    import json
+    import subprocess
+    import sys
+
+    def cli(*args, **kwargs):
+        return subprocess.run([sys.executable, "-m", "ringfold.cli", *args], capture_output=True, text=True,
+                              timeout=300, **kwargs)
+
+    done = cli("fold", "--polygon", "6", "--json", "--no-figures", "--out", str(tmp_path / "a"))
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["status"] == "completed" and summary["peak_moment"] > 1.0
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["peak_moment"] == summary["peak_moment"]
+    bad = cli("fold", "--polygon", "6", "--curvature", "99", "--out", str(tmp_path / "b"))
+    assert bad.returncode == 2 and "curvature" in bad.stderr

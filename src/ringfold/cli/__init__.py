@@ -16,6 +16,11 @@ and argument errors stay light.
 
 from __future__ import annotations
 
+import atexit
+import os
+import sys
+import threading
+
 import click
 
 from .fe import compare, fe
@@ -26,7 +31,7 @@ from .study import export, study
 from .sweep import design_map, inverse, sweep
 from .template import template
 
-__all__ = ["main"]
+__all__ = ["main", "run"]
 
 
 class _Ringfold(click.Group):
@@ -53,3 +58,30 @@ for _command in (fold, range_, validate, states, branches, atlas, fe, compare, s
                  design_map, serve, template):
     main.add_command(_command)
 
+
+
+def run() -> None:
+    """The ``ringfold`` console script (and ``python -m ringfold.cli``): :func:`main`, then a quick exit.
+
+    After a command that loaded numba, Python's own teardown (freeing numba's typing
+    registries and compiled-code objects, one by one) takes 0.2-0.3 s on a 2-core machine,
+    as long as the rest of a small command's start-up. When the command has returned (its
+    files written and closed), the process runs the exit handlers (``atexit``: logging,
+    pending ``weakref.finalize`` clean-ups), flushes its output and ends at once with the
+    command's status; where numba was not loaded, another thread still runs, or the
+    output cannot be flushed, it exits the normal way.
+    """
+    try:
+        main()  # standalone mode: always ends in SystemExit
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    if "numba" not in sys.modules or threading.active_count() > 1 or not (code is None or isinstance(code, int)):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed pipe, say: let the interpreter report it
+        sys.exit(code)
+    os._exit(code or 0)

@@ -1,5 +1,5 @@
 """``python -m ringfold.cli``: the ``ringfold`` command."""
 
-from . import main
+from . import run
 
-main()
+run()
