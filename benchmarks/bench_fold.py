@@ -67,7 +67,8 @@ import scipy  # noqa: E402
 
 import numba  # noqa: E402
 from baseline_solve_bvp import fd_jacobian, quarter_residual_numpy, solve_baseline  # noqa: E402
-from ringfold.continuation import (ContinuationSettings, _bordered_lu, _solve_bordered,  # noqa: E402
+from ringfold.dense import _bordered_lu  # noqa: E402
+from ringfold.continuation import (ContinuationSettings, _solve_bordered,  # noqa: E402
                                    continue_branch, newton)
 from ringfold.fold import fold  # noqa: E402
 from ringfold.geometry import PolygonRing  # noqa: E402

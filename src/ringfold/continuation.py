@@ -35,7 +35,6 @@ from typing import NamedTuple, Protocol
 
 import sys
 
-import numba
 import numpy as np
 
 from .interpolation import hermite, hermite_stationary_points
@@ -48,7 +47,6 @@ __all__ = [
     "SpecialPoint",
     "SpecialPointKind",
     "Status",
-    "chord_update",
     "continue_branch",
     "correct",
     "newton",
@@ -343,26 +341,9 @@ class _SparseLU:
         if self.banded is not None:
             return self.banded.det_sign
         d = self.lu.U.diagonal()
+        from .dense import _permutation_parity
+
         return int(np.prod(np.sign(d))) * _permutation_parity(self.lu.perm_r) * _permutation_parity(self.lu.perm_c)
-
-
-@numba.njit(cache=True)
-def _permutation_parity(perm: np.ndarray) -> int:
-    """+1 for an even permutation, -1 for an odd one."""
-    n = perm.shape[0]
-    seen = np.zeros(n, dtype=np.bool_)
-    parity = 1
-    for i in range(n):
-        if not seen[i]:
-            j = i
-            length = 0
-            while not seen[j]:
-                seen[j] = True
-                j = perm[j]
-                length += 1
-            if length % 2 == 0:
-                parity = -parity
-    return parity
 
 
 def _bordered(J, jl: np.ndarray, bx: np.ndarray, bl: float) -> np.ndarray:
@@ -419,90 +400,7 @@ def det_sign(J) -> int:
     return int(np.sign(sign))
 
 
-# --- compiled dense linear algebra (small bordered systems) ------------------------------
-@numba.njit(cache=True)
-def _lu_factor(A: np.ndarray):
-    """In-place LU factorisation with partial pivoting of a square ``A`` (``P A = L U``).
-
-    Returns the pivot rows ``piv`` (row ``k`` was swapped with ``piv[k]``, LAPACK style)
-    and the sign of ``det(A)`` (0 if a pivot is exactly zero; the factorisation then
-    stops there and must not be used for solving).
-    """
-    n = A.shape[0]
-    piv = np.empty(n, dtype=np.int64)
-    sign = 1
-    for k in range(n):
-        p = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, n):
-            v = abs(A[i, k])
-            if v > amax:
-                amax = v
-                p = i
-        piv[k] = p
-        if amax == 0.0 or not np.isfinite(amax):
-            for j in range(k + 1, n):
-                piv[j] = j
-            return piv, 0
-        if p != k:
-            sign = -sign
-            for j in range(n):
-                t = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = t
-        d = A[k, k]
-        if d < 0.0:
-            sign = -sign
-        inv = 1.0 / d
-        for i in range(k + 1, n):
-            f = A[i, k]
-            if f != 0.0:
-                f *= inv
-                A[i, k] = f
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
-    return piv, sign
-
-
-@numba.njit(cache=True)
-def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``A x = b`` from :func:`_lu_factor`'s output."""
-    n = LU.shape[0]
-    x = b.copy()
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            t = x[k]
-            x[k] = x[p]
-            x[p] = t
-    for i in range(n):
-        acc = x[i]
-        for j in range(i):
-            acc -= LU[i, j] * x[j]
-        x[i] = acc
-    for i in range(n - 1, -1, -1):
-        acc = x[i]
-        for j in range(i + 1, n):
-            acc -= LU[i, j] * x[j]
-        x[i] = acc / LU[i, i]
-    return x
-
-
-@numba.njit(cache=True)
-def _bordered_lu(J: np.ndarray, jl: np.ndarray, bx: np.ndarray, bl: float):
-    """LU of ``[[J, jl], [bx^T, bl]]`` (built here): ``(LU, piv, sign of its determinant)``."""
-    n = J.shape[0]
-    A = np.empty((n + 1, n + 1))
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = J[i, j]
-        A[i, n] = jl[i]
-        A[n, i] = bx[i]
-    A[n, n] = bl
-    piv, sign = _lu_factor(A)
-    return A, piv, sign
-
-
+# --- dense Jacobians: small bordered systems in compiled code (ringfold.dense) ----------
 class _DenseBorderedLU(NamedTuple):
     """A factorised bordered matrix ``B = [[J, jl], [bx^T, bl]]`` and its null-vector solve."""
 
@@ -520,6 +418,8 @@ def _dense_tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None):
     the same factorisation gives the sign of ``det(R_x)``. Returns ``None`` when ``B`` is
     singular (the caller falls back to the general path), else ``(tangent, sign, lu)``.
     """
+    from .dense import _bordered_lu, _lu_solve
+
     n = ev.jac_x.shape[0]
     if previous is None:
         bx, bl = np.zeros(n), 1.0
@@ -543,44 +443,13 @@ def _dense_tangent(ev: Evaluation, previous: tuple[np.ndarray, float] | None):
     return (tx, tl), sign, _DenseBorderedLU(LU, piv, np.asarray(bx, dtype=float), float(bl))
 
 
-@numba.njit(cache=True)
-def chord_update(LU, piv, t, u, x, lam, xp, lp, r, step_out):
-    """One chord iterate in compiled code (also the building block of a problem's own compiled
-    ``chord_correct``, see :func:`_chord_correct`): the corrector residual's max norm at ``(x, lam)``
-    (``r = R(x, lam)`` given) and, written into ``step_out`` (``n + 1``), the update
-    ``-(B + e_{n+1} u^T)^{-1} [r; g]`` (see :func:`_chord_correct`). Returns ``(max |[r; g]|, max |update|)``."""
-    n = x.shape[0]
-    g = 0.0
-    for i in range(n):
-        g += t[i] * (x[i] - xp[i])
-    g += t[n] * (lam - lp)
-    rn = abs(g)
-    for i in range(n):
-        a = abs(r[i])
-        if a > rn or a != a:
-            rn = a
-    rhs = np.empty(n + 1)
-    for i in range(n):
-        rhs[i] = -r[i]
-    rhs[n] = -g
-    y = _lu_solve(LU, piv, rhs)
-    uy = 0.0
-    for i in range(n + 1):
-        uy += u[i] * y[i]
-    dmax = 0.0
-    for i in range(n + 1):
-        v = y[i] - t[i] * uy
-        step_out[i] = v
-        if abs(v) > dmax or v != v:
-            dmax = abs(v)
-    return rn, dmax
-
-
 def load_kernels(evaluation: Evaluation, x: np.ndarray, lam: float = 0.0, problem=None) -> None:
     """Run the engine's compiled kernels once on a problem's evaluation at ``(x, lam)`` (dense:
     tangent, LU, chord update, and ``problem.chord_correct`` if it has one; sparse: the
     factorisation and its determinant sign), so that numba loads (or, on a first run,
     compiles) them before a caller's clock starts; nothing is kept."""
+    from .dense import _permutation_parity, chord_update
+
     if _is_sparse(evaluation.jac_x):
         from .banded import load_kernels as load_banded
 
@@ -623,7 +492,7 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
 
     A problem that offers ``chord_correct(xp, lp, t, u, LU, piv, tolerance, max_iterations,
     step_tolerance) -> (converged, x, lam, iterations, residual_calls)`` runs this loop in its
-    own compiled code (the same arithmetic with :func:`chord_update`, so the same iterates
+    own compiled code (the same arithmetic with :func:`ringfold.dense.chord_update`, so the same iterates
     bit for bit); otherwise it runs here, one ``problem.residual`` call per iterate.
     """
     tx, tl = tangent
@@ -658,6 +527,8 @@ def _chord_correct(problem, xp: np.ndarray, lp: float, tangent: tuple[np.ndarray
 def _chord_iterate(problem, xp, lp, t, u, lu: _DenseBorderedLU, tolerance, max_iterations, step_tolerance,
                    counters):
     """The chord iterates of :func:`_chord_correct` in Python: ``(x, lam, iterations)`` or ``None``."""
+    from .dense import chord_update
+
     n = xp.shape[0]
     x = xp.copy()
     lam = lp

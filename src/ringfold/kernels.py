@@ -29,7 +29,7 @@ HELPED_FRACTION = 0.6
 #: The kernel modules each model runs (the full ring's contact kernels only with contact on), and
 #: the shape analysis's pair search that a summary of the fold runs.
 KERNEL_MODULES: dict[Model, tuple[str, ...]] = {
-    Model.ROD: ("ringfold.rod._kernels", "ringfold.continuation", "ringfold.pairs"),
+    Model.ROD: ("ringfold.rod._kernels", "ringfold.dense", "ringfold.pairs"),
     Model.DER: ("ringfold.der._kernels", "ringfold.banded", "ringfold.pairs"),
     Model.FE: (),
 }
@@ -41,7 +41,7 @@ COMPILE_SECONDS: dict[str, float] = {
     "ringfold.rod._kernels": 7.0,
     "ringfold.der._kernels": 5.0,
     "ringfold.der.contact": 15.0,
-    "ringfold.continuation": 3.0,
+    "ringfold.dense": 3.0,
     "ringfold.banded": 2.0,
     "ringfold.pairs": 1.5,
 }

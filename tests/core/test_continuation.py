@@ -132,7 +132,8 @@ def test_bad_settings(kwargs):
 
 
 # --- chord corrector, quadratic predictor and the compiled dense LU -------------------------
-from ringfold.continuation import _bordered_lu, _dense_tangent, _lu_factor, _lu_solve, _tangent_and_det_sign  # noqa: E402
+from ringfold.continuation import _dense_tangent, _tangent_and_det_sign  # noqa: E402
+from ringfold.dense import _bordered_lu, _lu_factor, _lu_solve  # noqa: E402
 
 
 class CubicWithResidual(Cubic):

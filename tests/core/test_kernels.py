@@ -123,8 +123,8 @@ print(json.dumps({"counts": counts, "paths": paths}))
 _HELPER_SHARES = {"ringfold.rod._kernels.quarter_chord", "ringfold.rod._kernels.quarter_residual",
                   "ringfold.rod._kernels.quarter_states_many", "ringfold.rod._kernels.segment_states",
                   "ringfold.rod._kernels.full_ring_images",
-                  "ringfold.continuation._bordered_lu", "ringfold.continuation._lu_factor",
-                  "ringfold.continuation._lu_solve", "ringfold.continuation.chord_update",
+                  "ringfold.dense._bordered_lu", "ringfold.dense._lu_factor",
+                  "ringfold.dense._lu_solve", "ringfold.dense.chord_update",
                   "ringfold.der.contact.contact_assemble", "ringfold.der.contact.motion_crosses",
                   "ringfold.der.contact.closing_fraction"}
 

@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..continuation import chord_update
+from ..dense import chord_update
 
 NSTATE = 13  # unknowns per segment (u is not one)
 WIDTH = NSTATE + 1  # a stored state: the unknowns and u
@@ -315,7 +315,7 @@ def quarter_chord(xp, lp, t, u, LU, piv, lengths, k10s, nsteps, alpha, beta, bc_
     the same iterates bit for bit. Returns ``(converged, x, theta, iterations, residual calls)``.
 
     numba's on-disk cache is stamped with this file only: after editing ``chord_update`` in
-    ``ringfold/continuation.py``, touch this file so that the cached copy is compiled again."""
+    ``ringfold/dense.py``, touch this file so that the cached copy is compiled again."""
     n = xp.shape[0]
     x = xp.copy()
     lam = lp

@@ -13,8 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import continuation as engine
-from ..continuation import ContinuationSettings, Evaluation, chord_update, continue_branch, load_kernels
+from ..continuation import ContinuationSettings, Evaluation, continue_branch, load_kernels
+from ..dense import _bordered_lu, _lu_solve, chord_update
 from ..geometry import PolygonRing, Ring
 from ..loads import is_default_for
 from ..pairs import load_pair_search
@@ -105,7 +105,7 @@ def _load_kernels(problem: QuarterRodProblem, guess: np.ndarray, R0: float) -> N
     states and the full-ring images; then the helper's share loads from the cache.
     """
     helper = start_helper(f"{__name__}:_helper_share", (K.quarter_chord, K.quarter_states_many, K.full_ring_images,
-                                                         chord_update, engine._bordered_lu, engine._lu_solve))
+                                                         chord_update, _bordered_lu, _lu_solve))
     try:
         evaluation = problem.evaluate(guess, 0.0)
         if helper is not None:
