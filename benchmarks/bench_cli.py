@@ -6,7 +6,9 @@ Rows (each a fresh process, repeated; median and min printed):
   whole package eagerly (what every command paid before the names loaded on first use);
 - ``ringfold fold --polygon 6 --json --no-figures`` with the kernel cache filled, against
   the floor of any numba program: a process that imports numpy and numba and calls one
-  cached kernel;
+  cached kernel (ending the normal way, and ending with ``os._exit`` as the command does);
+  interleaved with the same command ending with the interpreter's teardown (``main()``
+  instead of the console script's ``run()``: how it ended before);
 - ``ringfold fold --polygon 6`` with its four figures, against the same fold without them
   and against the same command with the figures drawn in its own process after the fold
   (the figure process, forked before the fold, switched off: how it ran before);
@@ -17,7 +19,9 @@ Rows (each a fresh process, repeated; median and min printed):
   compiling in one process (``RINGFOLD_COMPILE_PROCESSES=1``: no helper process, as before).
 
 Every process runs single-threaded (the thread variables are set to 1), as in the other
-benchmarks. The script reports and never asserts; it exits 0.
+benchmarks, and writes Python's bytecode caches (``PYTHONDONTWRITEBYTECODE`` is removed
+from the environment, as in a user's shell: otherwise every run compiles the package's
+modules from source). The script reports and never asserts; it exits 0.
 
     python benchmarks/bench_cli.py [--repeats 5] [--cold-repeats 1] [--json PATH]
 """
@@ -46,14 +50,19 @@ def kernel(x):
     return 2.0 * x
 kernel(1.0)
 """
+#: The numba floor ending without the interpreter's teardown, as the console script does.
+NUMBA_FLOOR_QUICK_EXIT = NUMBA_FLOOR + "import os, sys; sys.stdout.flush(); os._exit(0)\n"
+#: ``python -m ringfold.cli`` ending with the interpreter's teardown (``main`` without ``run``).
+NORMAL_EXIT = "import sys; from ringfold.cli import main; sys.argv[0] = 'ringfold'; main()"
 #: ``python -m ringfold.cli`` with the fold command's figure process switched off.
 IN_PROCESS_FIGURES = ("import sys, ringfold.cli.figures as F; F.FigureProcess.start = classmethod(lambda cls: None); "
-                      "from ringfold.cli import main; sys.argv[0] = 'ringfold'; main()")
+                      "from ringfold.cli import run; sys.argv[0] = 'ringfold'; run()")
 
 
 def _timed(command: list[str], env: dict | None = None, cwd: str | None = None) -> tuple[float, subprocess.CompletedProcess]:
     t0 = time.perf_counter()
-    run = subprocess.run(command, env={**os.environ, **THREADS, **(env or {})}, cwd=cwd, capture_output=True,
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    run = subprocess.run(command, env={**environment, **THREADS, **(env or {})}, cwd=cwd, capture_output=True,
                          text=True, timeout=600)
     return time.perf_counter() - t0, run
 
@@ -86,6 +95,8 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="ringfold-bench-cli-"))
     floor_script = work / "numba_floor.py"
     floor_script.write_text(NUMBA_FLOOR)
+    quick_floor_script = work / "numba_floor_quick_exit.py"
+    quick_floor_script.write_text(NUMBA_FLOOR_QUICK_EXIT)
     rows: dict[str, dict] = {"load_before": _load()}
     try:
         _timed(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out", str(work / "warm")])
@@ -93,9 +104,15 @@ def main() -> None:
         rows["help"] = _repeat(ringfold + ["--help"], args.repeats)
         rows["python_floor"] = _repeat([py, "-c", "pass"], args.repeats)
         rows["eager_import"] = _repeat([py, "-c", EAGER_IMPORT], args.repeats)
-        rows["fold_json"] = _repeat(ringfold + ["fold", "--polygon", "6", "--json", "--no-figures", "--out",
-                                                str(work / "json")], args.repeats)
+        json_args = ["fold", "--polygon", "6", "--json", "--no-figures", "--out", str(work / "json")]
+        runs_json = {"fold_json": [], "fold_json_normal_exit": []}
+        for _ in range(args.repeats):  # interleaved
+            runs_json["fold_json"].append(_timed(ringfold + json_args)[0])
+            runs_json["fold_json_normal_exit"].append(_timed([py, "-c", NORMAL_EXIT] + json_args)[0])
+        for name, times in runs_json.items():
+            rows[name] = {"median": statistics.median(times), "min": min(times), "runs": times}
         rows["numba_floor"] = _repeat([py, str(floor_script)], args.repeats)
+        rows["numba_floor_quick_exit"] = _repeat([py, str(quick_floor_script)], args.repeats)
         figures = ["fold", "--polygon", "6", "--quiet", "--out", str(work / "figures")]
         runs = {"fold_figures": [], "fold_figures_in_process": []}
         for _ in range(args.repeats):  # interleaved: the machine's drift hits both alike
@@ -133,7 +150,12 @@ def main() -> None:
     line("eager import of the package (before)", rows["eager_import"])
     line("ringfold --help", rows["help"], rows["eager_import"], "eager import", 0.3)
     line("numba floor: numpy + numba + 1 cached kernel", rows["numba_floor"])
-    line("ringfold fold --polygon 6 --json --no-figures", rows["fold_json"], rows["numba_floor"], "numba floor", 0.6)
+    line("  the same, ending with os._exit", rows["numba_floor_quick_exit"])
+    line("ringfold fold --polygon 6 --json --no-figures", rows["fold_json"], rows["numba_floor_quick_exit"],
+         "numba floor (os._exit)", 0.6)
+    line("  the same, ending with the teardown (before)", rows["fold_json_normal_exit"], rows["numba_floor"],
+         "numba floor")
+    line("  quick exit against the teardown", rows["fold_json"], rows["fold_json_normal_exit"], "teardown")
     line("fold, figures drawn after it, in process (before)", rows["fold_figures_in_process"], rows["fold_json"],
          "without figures")
     line("ringfold fold --polygon 6 (four figures)", rows["fold_figures"], rows["fold_json"], "without figures", 1.5)

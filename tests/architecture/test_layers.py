@@ -116,3 +116,13 @@ def test_importing_the_package_and_the_command_line_loads_no_numerics():
             "ringfold.PolygonRing; print('numpy' in sys.modules)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
     assert run.stdout.split("\n")[:2] == ["[]", "True"], run.stdout
+
+
+def test_the_result_types_and_the_plotting_layer_import_without_numba():
+    """The fold command's figure process imports the plotting layer and unpickles a result
+    while the fold runs: neither needs the compiled kernels, so neither imports numba
+    (0.3-0.6 s); the engine imports its kernels (ringfold.dense) when it first solves."""
+    code = ("import sys, pickle, ringfold.results, ringfold.continuation, ringfold.plotting; "
+            "print('numba' in sys.modules, 'ringfold.dense' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["False", "False"]
