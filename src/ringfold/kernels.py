@@ -23,7 +23,7 @@ from .workers import cached_code, helper_available
 __all__ = ["COMPILE_SECONDS", "KERNEL_MODULES", "compile_notice", "uncompiled_modules"]
 
 #: A first run's compile time with a helper process, as a fraction of one process's
-#: (``benchmarks/bench_cli.py``, "first fold": 5.5-6.0 s against 9.7-10.0 s for the rod).
+#: (``benchmarks/bench_cli.py``, "first fold": 6.8-7.1 s against 10.8-11.3 s for the rod on 12-24).
 HELPED_FRACTION = 0.6
 
 #: The kernel modules each model runs (the full ring's contact kernels only with contact on), and

@@ -59,7 +59,6 @@ for _command in (fold, range_, validate, states, branches, atlas, fe, compare, s
     main.add_command(_command)
 
 
-
 def run() -> None:
     """The ``ringfold`` console script (and ``python -m ringfold.cli``): :func:`main`, then a quick exit.
 
