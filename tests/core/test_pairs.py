@@ -35,9 +35,12 @@ def _point_sets():
     yield np.repeat(pts[:5], 3, axis=0), 0.0
 
 
-@pytest.mark.parametrize("case", range(63))
+_SETS = list(_point_sets())
+
+
+@pytest.mark.parametrize("case", range(len(_SETS)))
 def test_close_pairs_are_exactly_the_all_pairs_scan_in_order(case):
-    points, bound = list(_point_sets())[case]
+    points, bound = _SETS[case]
     i, j = close_pairs(points, bound)
     ri, rj = _all_pairs(points, bound)
     assert i.dtype == np.int64 and j.dtype == np.int64

@@ -115,16 +115,15 @@ def _load_kernels(problem: QuarterRodProblem, guess: np.ndarray, R0: float) -> N
         if helper is not None:
             helper.stop()
         raise
+    _run_kernels(problem, evaluation, guess, R0)
+
+
+def _run_kernels(problem: QuarterRodProblem, evaluation: Evaluation, guess: np.ndarray, R0: float) -> None:
+    """Run the fold's kernels once at ``guess`` (the engine's, with ``evaluation``; the chord
+    corrector, the states and the full-ring images), so that numba loads or compiles them."""
     load_kernels(evaluation, guess, problem=problem)
     full_ring(problem.states_many(guess[None, :]), problem.node_layout()[0], R0)
     problem.residual(guess, 0.0)
-
-
-def _flat_states(problem: QuarterRodProblem) -> np.ndarray:
-    """States of the right shape and type for :func:`full_ring`'s compile (values unused)."""
-    states = np.zeros((1, problem.node_count, K.WIDTH))
-    states[..., K.IDX_Q0] = 1.0
-    return states
 
 
 def _helper_share() -> None:
@@ -132,12 +131,8 @@ def _helper_share() -> None:
     kernels run once on a hexagon, with an identity Jacobian standing in for
     :meth:`~ringfold.rod.model.QuarterRodProblem.evaluate` (its kernel is this process's)."""
     problem = QuarterRodProblem(PolygonRing(6, 0.0), 1.0, 1.0, RodOptions())
-    guess = problem.deployed_guess()
     n = problem.size
-    load_kernels(Evaluation(np.zeros(n), np.eye(n), np.ones(n)), guess, problem=problem)
-    problem.states_many(guess[None, :])
-    problem.residual(guess, 0.0)
-    full_ring(_flat_states(problem), problem.node_layout()[0], 1.0)
+    _run_kernels(problem, Evaluation(np.zeros(n), np.eye(n), np.ones(n)), problem.deployed_guess(), 1.0)
 
 
 def solve(ring: Ring, section: Section, material: Material, loading: Loading, options: RodOptions,
